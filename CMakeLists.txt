@@ -1,0 +1,39 @@
+cmake_minimum_required(VERSION 3.25)
+project(hetuav VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+option(HETUAV_BUILD_TESTS "Build the tests" ON)
+option(HETUAV_WERROR "Treat warnings as errors" OFF)
+
+# Warnings live on an interface target that every project target links (never global flags).
+add_library(hetuav_warnings INTERFACE)
+target_compile_options(hetuav_warnings INTERFACE -Wall -Wextra -Wpedantic)
+if(HETUAV_WERROR)
+  target_compile_options(hetuav_warnings INTERFACE -Werror)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+
+set(HETUAV_SCENARIOS_DIR ${PROJECT_SOURCE_DIR}/scenarios)
+
+add_subdirectory(core)
+add_subdirectory(api)
+add_subdirectory(cli)
+
+if(HETUAV_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

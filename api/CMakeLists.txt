@@ -1,0 +1,13 @@
+# hetuav::api: JSON <-> core types, validation and the error catalogue. The only place JSON lives.
+add_library(hetuav_api
+  src/errors.cpp
+  src/json_reader.cpp
+  src/scenario_json.cpp
+)
+add_library(hetuav::api ALIAS hetuav_api)
+target_include_directories(hetuav_api PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(hetuav_api PUBLIC hetuav::core nlohmann_json::nlohmann_json
+  PRIVATE hetuav_warnings)
+set_target_properties(hetuav_api PROPERTIES POSITION_INDEPENDENT_CODE ON)

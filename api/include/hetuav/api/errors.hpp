@@ -1,0 +1,51 @@
+// The error catalogue: every error the API reports, with its HTTP status, a stable machine
+// code and the JSON pointer of the offending field (RFC 9457 problem details).
+#pragma once
+
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+namespace hetuav::api {
+
+enum class ErrorCode {
+  kInvalidJson,        ///< 400 body is not JSON
+  kInvalidType,        ///< 400 a field has the wrong JSON type
+  kMissingField,       ///< 400 a required field is absent
+  kUnknownField,       ///< 400 a key the schema does not know (typos would change meaning)
+  kOutOfRange,         ///< 400 a number outside its allowed range (or not finite)
+  kInvalidDimension,   ///< 400 an array with the wrong length
+  kTooMany,            ///< 400 an entity count over the service bounds
+  kInvalidAssignment,  ///< 400 assignment breaks capacity, coverage or one-UAV-per-GT
+  kInvalidValue,       ///< 400 a string outside its enumeration, or an inconsistent combination
+  kUnknownScenario,    ///< 404 no scenario of that name
+  kUnknownPolicy,      ///< 404 no policy of that name
+  kInternal,           ///< 500 a bug: never expected
+};
+
+struct ErrorInfo {
+  int status;
+  std::string_view code;   ///< e.g. "invalid_dimension"
+  std::string_view title;  ///< short human summary
+};
+const ErrorInfo& error_info(ErrorCode c);
+
+/// The base URI of the `type` member: type = kErrorTypeBase + code with '_' -> '-'.
+inline constexpr std::string_view kErrorTypeBase = "https://hetuav.dev/errors/";
+std::string error_type_uri(ErrorCode c);
+
+/// An API error: what went wrong (detail) and where (JSON pointer, "" for the whole document).
+class ApiError : public std::runtime_error {
+ public:
+  ApiError(ErrorCode code, std::string pointer, const std::string& detail)
+      : std::runtime_error(detail), code_(code), pointer_(std::move(pointer)) {}
+  ErrorCode code() const { return code_; }
+  const std::string& pointer() const { return pointer_; }
+  int status() const { return error_info(code_).status; }
+
+ private:
+  ErrorCode code_;
+  std::string pointer_;
+};
+
+}  // namespace hetuav::api

@@ -1,0 +1,32 @@
+#include "hetuav/api/errors.hpp"
+
+#include <string>
+
+namespace hetuav::api {
+
+const ErrorInfo& error_info(ErrorCode c) {
+  static const ErrorInfo table[] = {
+      {400, "invalid_json", "Request body is not valid JSON"},
+      {400, "invalid_type", "A field has the wrong type"},
+      {400, "missing_field", "A required field is missing"},
+      {400, "unknown_field", "Unknown field"},
+      {400, "out_of_range", "A value is out of range"},
+      {400, "invalid_dimension", "An array has the wrong length"},
+      {400, "too_many", "Too many entities"},
+      {400, "invalid_assignment", "The assignment is not legal"},
+      {400, "invalid_value", "A value is not allowed"},
+      {404, "unknown_scenario", "Unknown scenario"},
+      {404, "unknown_policy", "Unknown policy"},
+      {500, "internal", "Internal error"},
+  };
+  return table[static_cast<int>(c)];
+}
+
+std::string error_type_uri(ErrorCode c) {
+  std::string code(error_info(c).code);
+  for (char& ch : code)
+    if (ch == '_') ch = '-';
+  return std::string(kErrorTypeBase) + code;
+}
+
+}  // namespace hetuav::api

@@ -1,0 +1,20 @@
+# hetuav::core: the system model, precoders and the environment. No JSON, no HTTP.
+add_library(hetuav_core
+  src/random.cpp
+  src/params.cpp
+  src/scenario.cpp
+  src/channel.cpp
+  src/association.cpp
+  src/rates.cpp
+  src/energy.cpp
+  src/actions.cpp
+  src/mrt.cpp
+  src/environment.cpp
+  src/simple_policies.cpp
+)
+add_library(hetuav::core ALIAS hetuav_core)
+target_include_directories(hetuav_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(hetuav_core PUBLIC Eigen3::Eigen PRIVATE hetuav_warnings)
+set_target_properties(hetuav_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -1,0 +1,45 @@
+// Coverage and greedy association (MODEL.md sections 1 and 3).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "hetuav/channel.hpp"
+#include "hetuav/scenario.hpp"
+
+namespace hetuav {
+
+/// Coverage A[k][x] = 1 iff the horizontal distance from UAV k to node x is <= C_k.
+using Coverage = std::vector<std::vector<bool>>;
+
+Coverage coverage(const std::vector<Vec2>& uav_positions, const std::vector<double>& coverage_m,
+                  const std::vector<GroundNode>& nodes);
+
+/// served[k] = GTs assigned to UAV k (ascending), gt_uav[i] = serving UAV or -1.
+struct Association {
+  std::vector<std::vector<int>> served;
+  std::vector<int> gt_uav;
+  int served_count() const;
+};
+
+/// Greedy association: candidate pairs (k, i) with A_ki = 1 sorted by ||h_ki||^2 descending
+/// (ties: lower UAV index, then lower GT index); i goes to k if i is free and k has fewer than
+/// capacity[k] GTs.
+Association greedy_association(const Coverage& gt_coverage, const std::vector<int>& capacity,
+                               const ChannelSet& channels);
+
+/// The first rule a caller-given assignment breaks: served[uav][slot] is the culprit
+/// (slot = -1 when the whole list of UAV `uav` is at fault, e.g. over capacity).
+struct AssignmentViolation {
+  int uav = -1;
+  int slot = -1;
+  std::string message;
+};
+
+/// Checks a caller-given assignment: indices in range, one UAV per GT, capacity and coverage.
+std::optional<AssignmentViolation> check_assignment(const std::vector<std::vector<int>>& served,
+                                                    const Coverage& gt_coverage,
+                                                    const std::vector<int>& capacity);
+
+}  // namespace hetuav

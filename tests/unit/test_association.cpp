@@ -1,0 +1,104 @@
+// Coverage and greedy association (MODEL.md section 3), checked property by property over many
+// random scenarios.
+#include <gtest/gtest.h>
+
+#include "hetuav/association.hpp"
+#include "hetuav/random.hpp"
+
+namespace {
+
+TEST(Association, CoverageUsesHorizontalDistance) {
+  // A GT 40 m away horizontally is 107.7 m away in 3-D: covered by a 50 m radius regardless.
+  const auto a = hetuav::coverage({{0.0, 0.0}}, {50.0}, {{{40.0, 0.0}}, {{0.0, 50.0}}, {{51, 0}}});
+  EXPECT_TRUE(a[0][0]);
+  EXPECT_TRUE(a[0][1]);  // on the boundary: r <= C
+  EXPECT_FALSE(a[0][2]);
+}
+
+TEST(Association, RandomScenariosSatisfyEveryRule) {
+  hetuav::ModelParams mp;
+  for (int trial = 0; trial < 1000; ++trial) {
+    hetuav::Rng rng(static_cast<std::uint64_t>(trial) + 1000);
+    const int K = static_cast<int>(rng.uniform_int(1, 6));
+    const int N = static_cast<int>(rng.uniform_int(0, 40));
+    std::vector<hetuav::Vec2> pos;
+    std::vector<double> radii;
+    std::vector<int> cap;
+    for (int k = 0; k < K; ++k) {
+      const double x = rng.uniform(0, 400), y = rng.uniform(0, 400);
+      pos.emplace_back(x, y);
+      radii.push_back(rng.uniform(0, 150));
+      cap.push_back(static_cast<int>(rng.uniform_int(0, 8)));
+    }
+    std::vector<hetuav::GroundNode> gts;
+    for (int i = 0; i < N; ++i) {
+      const double x = rng.uniform(0, 400), y = rng.uniform(0, 400);
+      gts.push_back({{x, y}});
+    }
+    const auto ch = hetuav::generate_channels(mp, pos, gts, {}, static_cast<std::uint64_t>(trial), 0);
+    const auto cov = hetuav::coverage(pos, radii, gts);
+    const auto a = hetuav::greedy_association(cov, cap, ch);
+    std::vector<int> count(static_cast<std::size_t>(N), 0);
+    for (int k = 0; k < K; ++k) {
+      ASSERT_LE(static_cast<int>(a.served[k].size()), cap[k]) << "trial " << trial;
+      for (int i : a.served[k]) {
+        ++count[static_cast<std::size_t>(i)];
+        ASSERT_TRUE(cov[k][i]) << "served GT outside coverage, trial " << trial;
+        ASSERT_EQ(a.gt_uav[i], k);
+      }
+    }
+    for (int i = 0; i < N; ++i) {
+      ASSERT_LE(count[i], 1) << "GT " << i << " has two UAVs, trial " << trial;
+      if (count[i] == 1) continue;
+      ASSERT_EQ(a.gt_uav[i], -1);
+      for (int k = 0; k < K; ++k)
+        ASSERT_FALSE(cov[k][i] && static_cast<int>(a.served[k].size()) < cap[k])
+            << "unserved GT " << i << " could join UAV " << k << ", trial " << trial;
+    }
+    ASSERT_FALSE(hetuav::check_assignment(a.served, cov, cap).has_value());
+  }
+}
+
+TEST(Association, StrongerChannelWinsTheContestedGt) {
+  hetuav::ChannelSet ch;
+  ch.gt = {{hetuav::CVec::Constant(1, 1.0), hetuav::CVec::Constant(1, 3.0)},
+           {hetuav::CVec::Constant(1, 2.0), hetuav::CVec::Constant(1, 0.5)}};
+  ch.eve = {{}, {}};
+  const hetuav::Coverage cov{{true, true}, {true, true}};
+  // Capacity 1 each: pairs by gain: (0,1)=9, (1,0)=4, (0,0)=1, (1,1)=0.25.
+  const auto a = hetuav::greedy_association(cov, {1, 1}, ch);
+  EXPECT_EQ(a.served[0], std::vector<int>{1});
+  EXPECT_EQ(a.served[1], std::vector<int>{0});
+}
+
+TEST(Association, TiesGoToLowerUavThenLowerGt) {
+  hetuav::ChannelSet ch;
+  const auto one = hetuav::CVec::Constant(1, 1.0);
+  ch.gt = {{one, one}, {one, one}};
+  ch.eve = {{}, {}};
+  const hetuav::Coverage cov{{true, true}, {true, true}};
+  const auto a = hetuav::greedy_association(cov, {1, 1}, ch);
+  EXPECT_EQ(a.served[0], std::vector<int>{0});
+  EXPECT_EQ(a.served[1], std::vector<int>{1});
+}
+
+TEST(Association, CheckAssignmentNamesTheViolation) {
+  const hetuav::Coverage cov{{true, false}, {true, true}};
+  auto v = hetuav::check_assignment({{1}, {}}, cov, {2, 2});
+  ASSERT_TRUE(v);
+  EXPECT_EQ(v->uav, 0);
+  EXPECT_EQ(v->slot, 0);  // GT 1 outside UAV 0's coverage
+  v = hetuav::check_assignment({{0}, {0}}, cov, {2, 2});
+  ASSERT_TRUE(v);
+  EXPECT_EQ(v->uav, 1);  // GT 0 twice
+  v = hetuav::check_assignment({{}, {0, 1}}, cov, {2, 1});
+  ASSERT_TRUE(v);
+  EXPECT_EQ(v->uav, 1);
+  EXPECT_EQ(v->slot, -1);  // over capacity
+  v = hetuav::check_assignment({{}, {5}}, cov, {2, 2});
+  ASSERT_TRUE(v);
+  EXPECT_NE(v->message.find("out of range"), std::string::npos);
+  EXPECT_FALSE(hetuav::check_assignment({{0}, {1}}, cov, {1, 1}));
+}
+
+}  // namespace
