@@ -11,10 +11,13 @@ add_library(hetuav_core
   src/mrt.cpp
   src/environment.cpp
   src/simple_policies.cpp
+  src/s2dc.cpp
+  src/nlp/quad_log_nlp.cpp
+  src/nlp/ipopt_solver.cpp
 )
 add_library(hetuav::core ALIAS hetuav_core)
 target_include_directories(hetuav_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(hetuav_core PUBLIC Eigen3::Eigen PRIVATE hetuav_warnings)
+target_link_libraries(hetuav_core PUBLIC Eigen3::Eigen PRIVATE PkgConfig::IPOPT hetuav_warnings)
 set_target_properties(hetuav_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -8,15 +8,22 @@ namespace {
 
 std::string type_name(const json& j) {
   switch (j.type()) {
-    case json::value_t::null: return "null";
-    case json::value_t::object: return "an object";
-    case json::value_t::array: return "an array";
-    case json::value_t::string: return "a string";
-    case json::value_t::boolean: return "a boolean";
+    case json::value_t::null:
+      return "null";
+    case json::value_t::object:
+      return "an object";
+    case json::value_t::array:
+      return "an array";
+    case json::value_t::string:
+      return "a string";
+    case json::value_t::boolean:
+      return "a boolean";
     case json::value_t::number_integer:
     case json::value_t::number_unsigned:
-    case json::value_t::number_float: return "a number";
-    default: return "an unsupported value";
+    case json::value_t::number_float:
+      return "a number";
+    default:
+      return "an unsupported value";
   }
 }
 
@@ -64,8 +71,8 @@ double read_number(const json& j, const std::string& pointer, Range r) {
   const bool below = r.lo_open ? !(v > r.lo) : !(v >= r.lo);
   const bool above = r.hi_open ? !(v < r.hi) : !(v <= r.hi);
   if (!std::isfinite(v) || below || above) {
-    std::string range = std::string(r.lo_open ? "(" : "[") + fmt(r.lo) + ", " + fmt(r.hi) +
-                        (r.hi_open ? ")" : "]");
+    std::string range =
+        std::string(r.lo_open ? "(" : "[") + fmt(r.lo) + ", " + fmt(r.hi) + (r.hi_open ? ")" : "]");
     throw ApiError(ErrorCode::kOutOfRange, pointer,
                    describe(pointer) + " = " + fmt(v) + " is outside " + range);
   }
@@ -109,12 +116,12 @@ const json& read_array(const json& j, const std::string& pointer, std::size_t mi
                    describe(pointer) + " must be an array, got " + type_name(j));
   if (j.size() > max_size)
     throw ApiError(count_bound ? ErrorCode::kTooMany : ErrorCode::kInvalidDimension, pointer,
-                   describe(pointer) + " has " + std::to_string(j.size()) +
-                       " entries, at most " + std::to_string(max_size) + " allowed");
+                   describe(pointer) + " has " + std::to_string(j.size()) + " entries, at most " +
+                       std::to_string(max_size) + " allowed");
   if (j.size() < min_size)
     throw ApiError(ErrorCode::kInvalidDimension, pointer,
-                   describe(pointer) + " has " + std::to_string(j.size()) +
-                       " entries, at least " + std::to_string(min_size) + " required");
+                   describe(pointer) + " has " + std::to_string(j.size()) + " entries, at least " +
+                       std::to_string(min_size) + " required");
   return j;
 }
 
@@ -136,8 +143,7 @@ const json* ObjectReader::optional(std::string_view key) const {
 const json& ObjectReader::required(std::string_view key) const {
   const json* v = optional(key);
   if (!v)
-    throw ApiError(ErrorCode::kMissingField, at(key),
-                   "required field " + at(key) + " is missing");
+    throw ApiError(ErrorCode::kMissingField, at(key), "required field " + at(key) + " is missing");
   return *v;
 }
 

@@ -25,9 +25,9 @@ Vec2 read_position(const json& j, const std::string& ptr, double area, double z_
     const std::string zp = child_pointer(ptr, 2);
     const double z = read_number(j[2], zp, kFinite);
     if (std::abs(z - z_expected) > 1e-9)
-      throw ApiError(ErrorCode::kOutOfRange, zp,
-                     std::string(what) + " altitude " + zp + " must be " +
-                         std::to_string(z_expected));
+      throw ApiError(
+          ErrorCode::kOutOfRange, zp,
+          std::string(what) + " altitude " + zp + " must be " + std::to_string(z_expected));
   }
   return {x, y};
 }
@@ -39,13 +39,16 @@ json params_to_json(const ModelParams& p) {
   j["antennas"] = p.antennas;
   j["max_power_w"] = p.max_power_w;
   const auto& c = p.channel;
-  j["channel"] = {{"carrier_hz", c.carrier_hz},     {"los_a", c.los_a},
-                  {"los_b", c.los_b},               {"eta_los_db", c.eta_los_db},
-                  {"eta_nlos_db", c.eta_nlos_db},   {"noise_psd_dbm_hz", c.noise_psd_dbm_hz},
+  j["channel"] = {{"carrier_hz", c.carrier_hz},
+                  {"los_a", c.los_a},
+                  {"los_b", c.los_b},
+                  {"eta_los_db", c.eta_los_db},
+                  {"eta_nlos_db", c.eta_nlos_db},
+                  {"noise_psd_dbm_hz", c.noise_psd_dbm_hz},
                   {"bandwidth_hz", c.bandwidth_hz}};
   const auto& q = p.propulsion;
-  j["propulsion"] = {{"d0", q.d0}, {"rho", q.rho}, {"s", q.s},   {"A", q.A},
-                     {"U_tip", q.U_tip}, {"P0", q.P0}, {"P1", q.P1}, {"v0", q.v0}};
+  j["propulsion"] = {{"d0", q.d0},       {"rho", q.rho}, {"s", q.s},   {"A", q.A},
+                     {"U_tip", q.U_tip}, {"P0", q.P0},   {"P1", q.P1}, {"v0", q.v0}};
   j["slot_s"] = p.slot_s;
   j["v_min_mps"] = p.v_min_mps;
   j["v_max_mps"] = p.v_max_mps;
@@ -63,16 +66,16 @@ ModelParams params_from_json(const json& j, const std::string& ptr) {
   ModelParams p;
   ObjectReader r(j, ptr);
   r.allow_only({"area_m", "altitude_m", "antennas", "max_power_w", "channel", "propulsion",
-                "slot_s", "v_min_mps", "v_max_mps", "speed_levels", "collision_m", "slots",
-                "w_sr", "w_ec", "p_loc", "p_col"});
+                "slot_s", "v_min_mps", "v_max_mps", "speed_levels", "collision_m", "slots", "w_sr",
+                "w_ec", "p_loc", "p_col"});
   p.area_m = r.number_or("area_m", p.area_m, {0.0, 1e6, true, false});
   p.altitude_m = r.number_or("altitude_m", p.altitude_m, {0.0, 1e4, true, false});
   p.antennas = static_cast<int>(r.opt_integer("antennas", 1, 64).value_or(p.antennas));
   p.max_power_w = r.number_or("max_power_w", p.max_power_w, kPositive);
   if (const json* c = r.optional("channel")) {
     ObjectReader cr(*c, r.at("channel"));
-    cr.allow_only({"carrier_hz", "los_a", "los_b", "eta_los_db", "eta_nlos_db",
-                   "noise_psd_dbm_hz", "bandwidth_hz"});
+    cr.allow_only({"carrier_hz", "los_a", "los_b", "eta_los_db", "eta_nlos_db", "noise_psd_dbm_hz",
+                   "bandwidth_hz"});
     auto& ch = p.channel;
     ch.carrier_hz = cr.number_or("carrier_hz", ch.carrier_hz, kPositive);
     ch.los_a = cr.number_or("los_a", ch.los_a, kPositive);

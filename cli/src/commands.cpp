@@ -8,6 +8,7 @@
 
 #include "hetuav/api/errors.hpp"
 #include "hetuav/api/scenario_json.hpp"
+#include "hetuav/s2dc.hpp"
 #include "hetuav/simple_policies.hpp"
 
 #ifndef HETUAV_SCENARIOS_DIR
@@ -36,14 +37,16 @@ std::string default_scenarios_dir() {
 
 std::shared_ptr<Precoder> make_precoder(const EpisodeOptions& o) {
   if (o.precoder == "mrt") return std::make_shared<MrtPrecoder>(MrtOptions{o.mrt_common_fraction});
-  throw std::invalid_argument("unknown precoder '" + o.precoder + "' (available: mrt)");
+  if (o.precoder == "s2dc") return std::make_shared<S2dcPrecoder>();
+  throw std::invalid_argument("unknown precoder '" + o.precoder + "' (available: mrt, s2dc)");
 }
 
 int scenario_generate() {
   namespace fs = std::filesystem;
   const State& s = state();
   if (s.gen_all) {
-    const fs::path dir = s.gen_out.empty() ? fs::path(default_scenarios_dir()) : fs::path(s.gen_out);
+    const fs::path dir =
+        s.gen_out.empty() ? fs::path(default_scenarios_dir()) : fs::path(s.gen_out);
     fs::create_directories(dir);
     for (const auto& name : builtin_scenario_names()) {
       const fs::path p = dir / (name + ".json");
@@ -64,9 +67,8 @@ int scenario_generate() {
 }  // namespace
 
 EpisodeTotals run_episode(const EpisodeOptions& o, std::ostream& out) {
-  Scenario sc = api::resolve_scenario(o.scenario, o.scenarios_dir.empty()
-                                                      ? default_scenarios_dir()
-                                                      : o.scenarios_dir);
+  Scenario sc = api::resolve_scenario(
+      o.scenario, o.scenarios_dir.empty() ? default_scenarios_dir() : o.scenarios_dir);
   if (o.slots > 0) sc.params.slots = o.slots;
   if (o.motion != "hover" && o.motion != "random")
     throw std::invalid_argument("unknown motion '" + o.motion + "' (available: hover, random)");
@@ -74,14 +76,14 @@ EpisodeTotals run_episode(const EpisodeOptions& o, std::ostream& out) {
   env.reset(o.seed);
   const int K = static_cast<int>(sc.uavs.size());
   char line[256];
-  std::snprintf(line, sizeof line, "scenario %s (layout seed %llu), %d UAVs, %zu GTs, %zu Eves, "
+  std::snprintf(line, sizeof line,
+                "scenario %s (layout seed %llu), %d UAVs, %zu GTs, %zu Eves, "
                 "%d slots, channel seed %llu, motion %s, precoder %s\n",
                 sc.name.c_str(), static_cast<unsigned long long>(sc.seed), K, sc.gts.size(),
                 sc.eves.size(), sc.params.slots, static_cast<unsigned long long>(o.seed),
                 o.motion.c_str(), o.precoder.c_str());
   out << line;
-  if (o.table)
-    out << " slot  served   F[b/s/Hz]  sum S[b/s/Hz]   energy[J]   reward  col  oob\n";
+  if (o.table) out << " slot  served   F[b/s/Hz]  sum S[b/s/Hz]   energy[J]   reward  col  oob\n";
   while (!env.done()) {
     const int slot = env.state().slot;
     const auto actions = o.motion == "hover" ? hover_actions(env.action_space(), K)
@@ -96,8 +98,8 @@ EpisodeTotals run_episode(const EpisodeOptions& o, std::ostream& out) {
       energy += r.energy_j[static_cast<std::size_t>(k)];
       reward += r.rewards[static_cast<std::size_t>(k)] / K;
     }
-    std::snprintf(line, sizeof line, "%5d  %6d  %10.4f  %13.4f  %10.2f  %7.4f  %3d  %3d\n",
-                  r.slot, r.served, r.objective, r.r_sr, energy, reward, col, oob);
+    std::snprintf(line, sizeof line, "%5d  %6d  %10.4f  %13.4f  %10.2f  %7.4f  %3d  %3d\n", r.slot,
+                  r.served, r.objective, r.r_sr, energy, reward, col, oob);
     out << line;
   }
   const EpisodeTotals& t = env.totals();
@@ -120,7 +122,7 @@ void register_commands(CLI::App& app) {
   ep->add_option("--seed", s.episode.seed, "Channel and random-motion seed")->capture_default_str();
   ep->add_option("--slots", s.episode.slots, "Slots to play (default: the scenario's N_T)");
   ep->add_option("--motion", s.episode.motion, "hover | random")->capture_default_str();
-  ep->add_option("--precoder", s.episode.precoder, "mrt")->capture_default_str();
+  ep->add_option("--precoder", s.episode.precoder, "mrt | s2dc")->capture_default_str();
   ep->add_option("--mrt-common-fraction", s.episode.mrt_common_fraction,
                  "Budget share of the MRT common stream")
       ->capture_default_str();

@@ -8,22 +8,32 @@ namespace hetuav {
 
 std::string_view direction_name(Direction d) {
   switch (d) {
-    case Direction::kPlusY: return "+y";
-    case Direction::kMinusY: return "-y";
-    case Direction::kMinusX: return "-x";
-    case Direction::kPlusX: return "+x";
-    case Direction::kStill: return "still";
+    case Direction::kPlusY:
+      return "+y";
+    case Direction::kMinusY:
+      return "-y";
+    case Direction::kMinusX:
+      return "-x";
+    case Direction::kPlusX:
+      return "+x";
+    case Direction::kStill:
+      return "still";
   }
   return "still";
 }
 
 Vec2 direction_vector(Direction d) {
   switch (d) {
-    case Direction::kPlusY: return {0.0, 1.0};
-    case Direction::kMinusY: return {0.0, -1.0};
-    case Direction::kMinusX: return {-1.0, 0.0};
-    case Direction::kPlusX: return {1.0, 0.0};
-    case Direction::kStill: return {0.0, 0.0};
+    case Direction::kPlusY:
+      return {0.0, 1.0};
+    case Direction::kMinusY:
+      return {0.0, -1.0};
+    case Direction::kMinusX:
+      return {-1.0, 0.0};
+    case Direction::kPlusX:
+      return {1.0, 0.0};
+    case Direction::kStill:
+      return {0.0, 0.0};
   }
   return {0.0, 0.0};
 }
@@ -46,8 +56,8 @@ Action ActionSpace::decode(int index) const {
   a.index = index;
   a.speed_level = index / kDirections;
   a.direction = static_cast<Direction>(index % kDirections);
-  a.speed_mps = a.direction == Direction::kStill ? 0.0
-                                                 : speeds_[static_cast<std::size_t>(a.speed_level)];
+  a.speed_mps =
+      a.direction == Direction::kStill ? 0.0 : speeds_[static_cast<std::size_t>(a.speed_level)];
   return a;
 }
 

@@ -88,9 +88,9 @@ std::optional<AssignmentViolation> check_assignment(const std::vector<std::vecto
                                    "GT " + std::to_string(i) + " is assigned to UAVs " +
                                        std::to_string(owner[ui]) + " and " + std::to_string(k)};
       if (!gt_coverage[k][ui])
-        return AssignmentViolation{kk, jj,
-                                   "GT " + std::to_string(i) + " is outside the coverage of UAV " +
-                                       std::to_string(k)};
+        return AssignmentViolation{
+            kk, jj,
+            "GT " + std::to_string(i) + " is outside the coverage of UAV " + std::to_string(k)};
       owner[ui] = kk;
     }
   }

@@ -21,8 +21,8 @@ MoveResult apply_moves(const ModelParams& params, const std::vector<Vec2>& posit
   m.out_of_area.assign(K, false);
   m.collision.assign(K, false);
   for (std::size_t k = 0; k < K; ++k) {
-    const Vec2 target =
-        positions[k] + actions[k].speed_mps * params.slot_s * direction_vector(actions[k].direction);
+    const Vec2 target = positions[k] + actions[k].speed_mps * params.slot_s *
+                                           direction_vector(actions[k].direction);
     const Vec2 clipped(std::clamp(target.x(), 0.0, D), std::clamp(target.y(), 0.0, D));
     m.out_of_area[k] = clipped != target;
     m.positions[k] = clipped;
@@ -82,15 +82,14 @@ PrecodingProblem Environment::problem_at(const std::vector<Vec2>& positions, int
 namespace {
 // Carries the previous slot's precoders over to the new association: the common stream of each
 // UAV and the private stream of every GT the same UAV still serves; new GTs start at zero.
-Precoders carry_over(const PrecodingProblem& now, const std::vector<std::vector<int>>& served_before,
-                     const Precoders& before) {
+Precoders carry_over(const PrecodingProblem& now,
+                     const std::vector<std::vector<int>>& served_before, const Precoders& before) {
   Precoders w = zero_precoders(now);
   for (std::size_t k = 0; k < w.size(); ++k) {
     if (k >= before.size() || now.served[k].empty() || served_before[k].empty()) continue;
     w[k].common = before[k].common;
     for (std::size_t j = 0; j < now.served[k].size(); ++j) {
-      const auto it =
-          std::find(served_before[k].begin(), served_before[k].end(), now.served[k][j]);
+      const auto it = std::find(served_before[k].begin(), served_before[k].end(), now.served[k][j]);
       if (it != served_before[k].end())
         w[k].priv[j] = before[k].priv[static_cast<std::size_t>(it - served_before[k].begin())];
     }

@@ -8,10 +8,14 @@ namespace hetuav {
 
 std::string_view to_string(PrecodeStatus s) {
   switch (s) {
-    case PrecodeStatus::kConverged: return "converged";
-    case PrecodeStatus::kMaxIterations: return "max_iterations";
-    case PrecodeStatus::kDeadline: return "deadline";
-    case PrecodeStatus::kNoServedGts: return "no_served_gts";
+    case PrecodeStatus::kConverged:
+      return "converged";
+    case PrecodeStatus::kMaxIterations:
+      return "max_iterations";
+    case PrecodeStatus::kDeadline:
+      return "deadline";
+    case PrecodeStatus::kNoServedGts:
+      return "no_served_gts";
   }
   return "converged";
 }

@@ -88,14 +88,14 @@ Precoders zero_precoders(const PrecodingProblem& problem) {
 
 void check_shapes(const PrecodingProblem& problem, const Precoders& p) {
   if (static_cast<int>(p.size()) != problem.uavs())
-    throw std::invalid_argument("precoders: " + std::to_string(p.size()) +
-                                " UAVs, expected " + std::to_string(problem.uavs()));
+    throw std::invalid_argument("precoders: " + std::to_string(p.size()) + " UAVs, expected " +
+                                std::to_string(problem.uavs()));
   for (std::size_t k = 0; k < p.size(); ++k) {
     const std::string at = "precoders[" + std::to_string(k) + "]";
     if (p[k].common.size() != problem.antennas)
-      throw std::invalid_argument(at + ".common has " + std::to_string(p[k].common.size()) +
-                                  " entries, expected antennas = " +
-                                  std::to_string(problem.antennas));
+      throw std::invalid_argument(
+          at + ".common has " + std::to_string(p[k].common.size()) +
+          " entries, expected antennas = " + std::to_string(problem.antennas));
     if (p[k].priv.size() != problem.served[k].size())
       throw std::invalid_argument(at + ".private has " + std::to_string(p[k].priv.size()) +
                                   " streams, expected one per served GT (" +
@@ -112,29 +112,7 @@ void check_shapes(const PrecodingProblem& problem, const Precoders& p) {
 
 namespace {
 
-inline double gain(const CVec& h, const CVec& p) { return std::norm(h.dot(p)); }
 inline double rate(double sinr) { return std::log2(1.0 + sinr); }
-
-// Received powers of every stream of UAV k at a node with channel h.
-struct Seen {
-  double common = 0.0;
-  std::vector<double> priv;
-  double priv_total = 0.0;
-  double total() const { return common + priv_total; }
-};
-
-Seen seen(const CVec& h, const UavPrecoders& u, bool silent) {
-  Seen s;
-  if (silent) return s;
-  s.common = gain(h, u.common);
-  s.priv.reserve(u.priv.size());
-  for (const auto& p : u.priv) {
-    const double g = gain(h, p);
-    s.priv.push_back(g);
-    s.priv_total += g;
-  }
-  return s;
-}
 
 // sum of a list except entry j (computed directly, no cancellation).
 double sum_except(const std::vector<double>& v, std::size_t j) {
@@ -144,27 +122,75 @@ double sum_except(const std::vector<double>& v, std::size_t j) {
   return s;
 }
 
+// The streams of one UAV as seen at one node: common, privates and their total.
+struct Seen {
+  double common = 0.0;
+  std::vector<double> priv;
+  double priv_total = 0.0;
+  double total() const { return common + priv_total; }
+};
+
+Seen seen(const std::vector<double>& g) {
+  Seen s;
+  s.common = g[0];
+  s.priv.assign(g.begin() + 1, g.end());
+  for (double v : s.priv) s.priv_total += v;
+  return s;
+}
+
+std::vector<double> stream_gains(const CVec& h, const UavPrecoders& u) {
+  std::vector<double> g;
+  g.reserve(u.priv.size() + 1);
+  g.push_back(std::norm(h.dot(u.common)));
+  for (const auto& p : u.priv) g.push_back(std::norm(h.dot(p)));
+  return g;
+}
+
 }  // namespace
 
-Evaluation evaluate(const PrecodingProblem& problem, const Precoders& precoders) {
+StreamGains gains_of(const PrecodingProblem& problem, const Precoders& precoders) {
   check_shapes(problem, precoders);
+  const std::size_t K = precoders.size();
+  StreamGains g;
+  g.gt.resize(K);
+  g.eve.resize(K);
+  for (std::size_t k = 0; k < K; ++k) {
+    for (const auto& h : problem.channels.gt[k]) g.gt[k].push_back(stream_gains(h, precoders[k]));
+    for (const auto& h : problem.channels.eve[k]) g.eve[k].push_back(stream_gains(h, precoders[k]));
+    g.power_w.push_back(precoders[k].power());
+  }
+  return g;
+}
+
+Evaluation evaluate(const PrecodingProblem& problem, const Precoders& precoders) {
+  return evaluate_gains(problem, gains_of(problem, precoders));
+}
+
+Evaluation evaluate_gains(const PrecodingProblem& problem, const StreamGains& gains) {
   const std::size_t K = static_cast<std::size_t>(problem.uavs());
   const std::size_t N = static_cast<std::size_t>(problem.gts());
   const std::size_t E = static_cast<std::size_t>(problem.eves());
   const double s2 = problem.noise_w;
+  if (gains.gt.size() != K || gains.eve.size() != K || gains.power_w.size() != K)
+    throw std::invalid_argument("evaluate_gains: gains have the wrong UAV count");
+  for (std::size_t k = 0; k < K; ++k) {
+    const std::size_t streams = problem.served[k].size() + 1;
+    if (gains.gt[k].size() != N || gains.eve[k].size() != E)
+      throw std::invalid_argument("evaluate_gains: gains have the wrong node count");
+    for (const auto& g : gains.gt[k])
+      if (g.size() != streams) throw std::invalid_argument("evaluate_gains: wrong stream count");
+    for (const auto& g : gains.eve[k])
+      if (g.size() != streams) throw std::invalid_argument("evaluate_gains: wrong stream count");
+  }
 
-  // Total power Q(k, x) of each UAV at each node, and the interference a node sees when it
-  // listens to UAV k: Iin = sum_{k' != k} A_k'x Q(k', x).
+  // Total power Q(k, x) of each UAV at each node (0 for a silent UAV); the interference a node
+  // sees when it listens to UAV k is Iin = sum_{k' != k} A_k'x Q(k', x).
   std::vector<std::vector<double>> q_gt(K, std::vector<double>(N, 0.0));
   std::vector<std::vector<double>> q_eve(K, std::vector<double>(E, 0.0));
   for (std::size_t k = 0; k < K; ++k) {
-    const bool silent = problem.served[k].empty();
-    for (std::size_t i = 0; i < N; ++i) {
-      q_gt[k][i] = seen(problem.channels.gt[k][i], precoders[k], silent).total();
-    }
-    for (std::size_t e = 0; e < E; ++e) {
-      q_eve[k][e] = seen(problem.channels.eve[k][e], precoders[k], silent).total();
-    }
+    if (problem.served[k].empty()) continue;
+    for (std::size_t i = 0; i < N; ++i) q_gt[k][i] = seen(gains.gt[k][i]).total();
+    for (std::size_t e = 0; e < E; ++e) q_eve[k][e] = seen(gains.eve[k][e]).total();
   }
   auto interference_gt = [&](std::size_t k, std::size_t i) {
     double s = 0.0;
@@ -186,9 +212,8 @@ Evaluation evaluate(const PrecodingProblem& problem, const Precoders& precoders)
   for (std::size_t k = 0; k < K; ++k) {
     const auto& served = problem.served[k];
     UavEval& ue = ev.uavs[k];
-    ue.power_w = served.empty() ? 0.0 : precoders[k].power();
-    ev.power_violation =
-        std::max(ev.power_violation, ue.power_w / problem.max_power_w[k] - 1.0);
+    ue.power_w = served.empty() ? 0.0 : gains.power_w[k];
+    ev.power_violation = std::max(ev.power_violation, ue.power_w / problem.max_power_w[k] - 1.0);
     if (served.empty()) continue;
 
     // Eves overhearing UAV k.
@@ -196,7 +221,7 @@ Evaluation evaluate(const PrecodingProblem& problem, const Precoders& precoders)
     double max_eve_common = 0.0;
     for (int e : problem.eves_of(static_cast<int>(k))) {
       const auto ue_ = static_cast<std::size_t>(e);
-      const Seen s = seen(problem.channels.eve[k][ue_], precoders[k], false);
+      const Seen s = seen(gains.eve[k][ue_]);
       const double base = interference_eve(k, ue_) + s2;
       EveLinkEval link;
       link.uav = static_cast<int>(k);
@@ -217,7 +242,7 @@ Evaluation evaluate(const PrecodingProblem& problem, const Precoders& precoders)
     double min_common = std::numeric_limits<double>::infinity();
     for (std::size_t j = 0; j < served.size(); ++j) {
       const auto i = static_cast<std::size_t>(served[j]);
-      const Seen s = seen(problem.channels.gt[k][i], precoders[k], false);
+      const Seen s = seen(gains.gt[k][i]);
       const double base = interference_gt(k, i) + s2;
       GtEval& g = ev.gts[i];
       g.uav = static_cast<int>(k);

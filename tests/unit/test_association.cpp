@@ -35,7 +35,8 @@ TEST(Association, RandomScenariosSatisfyEveryRule) {
       const double x = rng.uniform(0, 400), y = rng.uniform(0, 400);
       gts.push_back({{x, y}});
     }
-    const auto ch = hetuav::generate_channels(mp, pos, gts, {}, static_cast<std::uint64_t>(trial), 0);
+    const auto ch =
+        hetuav::generate_channels(mp, pos, gts, {}, static_cast<std::uint64_t>(trial), 0);
     const auto cov = hetuav::coverage(pos, radii, gts);
     const auto a = hetuav::greedy_association(cov, cap, ch);
     std::vector<int> count(static_cast<std::size_t>(N), 0);

@@ -15,7 +15,8 @@ constexpr double kMeanGainRelTol = 0.02;  // the issue's 2 %
 
 // Hand calculations (H = 100 m, f_c = 2.4 GHz, c = 299792458 m/s, a = 9.61, b = 0.15):
 //  r = 0:   d = 100,        theta = 90,        P_LoS = 1/(1+9.61 e^{-0.15*80.39})  = 0.9999443
-//           FSPL = 20 log10(4 pi 2.4e9 100 / c) = 80.05201 dB, L = 80.05201 + 1*0.99994 + 20*0.0000557
+//           FSPL = 20 log10(4 pi 2.4e9 100 / c) = 80.05201 dB, L = 80.05201 + 1*0.99994 +
+//           20*0.0000557
 //  r = 100: d = 141.42136,  theta = 45,        P_LoS = 1/(1+9.61 e^{-5.3085})      = 0.9545963
 //           FSPL = 83.06231 dB, L = 83.06231 + 0.9545963 + 20 * 0.0454037 = 84.92498 dB
 //  r = 300: d = 316.22777,  theta = 18.434949, P_LoS = 0.2810899
@@ -91,8 +92,8 @@ TEST(Channel, FadingIsCircularUnitVariance) {
   double re2 = 0, im2 = 0, reim = 0;
   const int n = 40000;
   for (int t = 0; t < n; ++t) {
-    const auto g = hetuav::rayleigh_fading(1, 1, static_cast<std::uint64_t>(t), 0,
-                                           hetuav::NodeKind::kGt, 0);
+    const auto g =
+        hetuav::rayleigh_fading(1, 1, static_cast<std::uint64_t>(t), 0, hetuav::NodeKind::kGt, 0);
     re2 += g[0].real() * g[0].real();
     im2 += g[0].imag() * g[0].imag();
     reim += g[0].real() * g[0].imag();

@@ -13,7 +13,7 @@ constexpr double kHandTol = 1e-6;   // W, the hand calculation is the same formu
 // P(v) written out by hand, term by term, with the constants of the paper / Zeng et al.
 double hand_power(double v) {
   const double parasite = 0.5 * 0.3 * 1.225 * 0.05 * 0.503 * v * v * v;  // 0.5 d0 rho s A v^3
-  const double blade = 79.86 * (1.0 + 3.0 * v * v / (120.0 * 120.0));  // P0 (1 + 3v^2/U^2)
+  const double blade = 79.86 * (1.0 + 3.0 * v * v / (120.0 * 120.0));    // P0 (1 + 3v^2/U^2)
   const double v0 = 4.03;
   const double inner = std::sqrt(1.0 + (v * v * v * v) / (4.0 * v0 * v0 * v0 * v0));
   const double induced = 88.63 * std::sqrt(inner - v * v / (2.0 * v0 * v0));

@@ -47,7 +47,8 @@ TEST(Environment, CollisionRevertsBothMovesAndFlagsBoth) {
   hetuav::Environment env(two_uavs({100, 100}, {110, 100}), mrt());
   env.reset(1);
   const auto& space = env.action_space();
-  const auto r = env.step({space.encode(1, Direction::kPlusX), space.encode(1, Direction::kMinusX)});
+  const auto r =
+      env.step({space.encode(1, Direction::kPlusX), space.encode(1, Direction::kMinusX)});
   EXPECT_TRUE(r.collision[0]);
   EXPECT_TRUE(r.collision[1]);
   EXPECT_EQ(r.positions[0], hetuav::Vec2(100, 100));
@@ -67,7 +68,8 @@ TEST(Environment, MoveAwayIsNotACollision) {
   hetuav::Environment env(two_uavs({100, 100}, {110, 100}), mrt());
   env.reset(1);
   const auto& space = env.action_space();
-  const auto r = env.step({space.encode(1, Direction::kMinusX), space.encode(1, Direction::kPlusX)});
+  const auto r =
+      env.step({space.encode(1, Direction::kMinusX), space.encode(1, Direction::kPlusX)});
   EXPECT_FALSE(r.collision[0]);
   EXPECT_EQ(r.positions[0], hetuav::Vec2(96, 100));
   EXPECT_EQ(r.positions[1], hetuav::Vec2(114, 100));
@@ -94,7 +96,8 @@ TEST(Environment, LeavingTheAreaClipsAndFlags) {
   hetuav::Environment env(two_uavs({390, 100}, {100, 2}), mrt());
   env.reset(1);
   const auto& space = env.action_space();
-  const auto r = env.step({space.encode(4, Direction::kPlusX), space.encode(1, Direction::kMinusY)});
+  const auto r =
+      env.step({space.encode(4, Direction::kPlusX), space.encode(1, Direction::kMinusY)});
   EXPECT_TRUE(r.out_of_area[0]);
   EXPECT_TRUE(r.out_of_area[1]);
   EXPECT_EQ(r.positions[0], hetuav::Vec2(400, 100));
@@ -143,7 +146,8 @@ TEST(Environment, SameSeedSameEpisode) {
     env.reset(seed);
     std::vector<double> trace;
     while (!env.done()) {
-      const auto r = env.step(hetuav::random_actions(env.action_space(), 4, seed, env.state().slot));
+      const auto r =
+          env.step(hetuav::random_actions(env.action_space(), 4, seed, env.state().slot));
       trace.push_back(r.r_sr);
     }
     return trace;

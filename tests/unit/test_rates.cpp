@@ -120,7 +120,8 @@ TEST(Rates, TwoUavInterferenceFromCoveringUavsOnly) {
   EXPECT_NEAR(ev.eve_links[0].private_sinr[0], 1.0 / 7.0, kTol);
   EXPECT_NEAR(ev.eve_links[1].common_sinr, 0.0, kTol);
   EXPECT_NEAR(ev.eve_links[1].private_sinr[0], 1.0 / 3.0, kTol);
-  const double s0 = (std::log2(1.25) - std::log2(8.0 / 7)) + (std::log2(4.0 / 3) - std::log2(8.0 / 7));
+  const double s0 =
+      (std::log2(1.25) - std::log2(8.0 / 7)) + (std::log2(4.0 / 3) - std::log2(8.0 / 7));
   const double s1 = 0.0 + (std::log2(3.0) - std::log2(4.0 / 3));
   EXPECT_NEAR(ev.gts[0].secrecy, s0, kTol);
   EXPECT_NEAR(ev.gts[1].secrecy, s1, kTol);

@@ -13,33 +13,33 @@
 namespace hetuav {
 
 struct EnvState {
-  int slot = 0;                      ///< slots already played
+  int slot = 0;  ///< slots already played
   std::vector<Vec2> uav_positions;
 };
 
 struct StepResult {
-  int slot = 0;                        ///< index of the slot just played (0-based)
-  std::vector<Action> actions;         ///< decoded actions
-  std::vector<Vec2> positions;         ///< positions after the move
-  std::vector<bool> out_of_area;       ///< per UAV: the move was clipped to the border
-  std::vector<bool> collision;         ///< per UAV: the move was reverted
-  std::vector<double> energy_j;        ///< per UAV E_k(t)
-  std::vector<double> rewards;         ///< per UAV r_k
-  double r_sr = 0.0;                   ///< sum of S_i over served GTs
-  double r_ec = 0.0;                   ///< -sum_k E_k(t)
-  double objective = 0.0;              ///< F of the slot
-  int served = 0;                      ///< served GT count
-  PrecodeReport precode;               ///< the precoder's report for this slot
-  bool done = false;                   ///< the episode has ended (slot + 1 == N_T)
+  int slot = 0;                   ///< index of the slot just played (0-based)
+  std::vector<Action> actions;    ///< decoded actions
+  std::vector<Vec2> positions;    ///< positions after the move
+  std::vector<bool> out_of_area;  ///< per UAV: the move was clipped to the border
+  std::vector<bool> collision;    ///< per UAV: the move was reverted
+  std::vector<double> energy_j;   ///< per UAV E_k(t)
+  std::vector<double> rewards;    ///< per UAV r_k
+  double r_sr = 0.0;              ///< sum of S_i over served GTs
+  double r_ec = 0.0;              ///< -sum_k E_k(t)
+  double objective = 0.0;         ///< F of the slot
+  int served = 0;                 ///< served GT count
+  PrecodeReport precode;          ///< the precoder's report for this slot
+  bool done = false;              ///< the episode has ended (slot + 1 == N_T)
 };
 
 struct EpisodeTotals {
   double cumulative_secrecy = 0.0;  ///< sum over slots of r_sr, bit/s/Hz
   double cumulative_objective = 0.0;
   double energy_j = 0.0;
-  double reward = 0.0;               ///< sum over slots and UAVs of r_k / N_K (mean UAV return)
-  int collisions = 0;                ///< UAV-slot collision flags
-  int out_of_area = 0;               ///< UAV-slot out-of-area flags
+  double reward = 0.0;  ///< sum over slots and UAVs of r_k / N_K (mean UAV return)
+  int collisions = 0;   ///< UAV-slot collision flags
+  int out_of_area = 0;  ///< UAV-slot out-of-area flags
 };
 
 class Environment {

@@ -41,17 +41,17 @@ struct ModelParams {
   ChannelParams channel;
   PropulsionParams propulsion;
   // Motion and decision process (MODEL.md section 7).
-  double slot_s = 1.0;            ///< dt
-  double v_min_mps = 4.0;         ///< smallest non-zero speed level
-  double v_max_mps = 25.0;        ///< largest speed level
-  int speed_levels = 5;           ///< |L| including 0
-  double collision_m = 5.0;       ///< d_c
-  int slots = 40;                 ///< N_T
-  std::optional<double> w_sr;     ///< secrecy weight; default 1 / N_I
-  std::optional<double> w_ec;     ///< energy weight; default 1 / (N_K * P(0) * dt)
-  double p_loc = 1.0;             ///< out-of-area penalty
-  double p_col = 1.0;             ///< collision penalty
-  void validate() const;  ///< throws std::invalid_argument naming the bad field
+  double slot_s = 1.0;         ///< dt
+  double v_min_mps = 4.0;      ///< smallest non-zero speed level
+  double v_max_mps = 25.0;     ///< largest speed level
+  int speed_levels = 5;        ///< |L| including 0
+  double collision_m = 5.0;    ///< d_c
+  int slots = 40;              ///< N_T
+  std::optional<double> w_sr;  ///< secrecy weight; default 1 / N_I
+  std::optional<double> w_ec;  ///< energy weight; default 1 / (N_K * P(0) * dt)
+  double p_loc = 1.0;          ///< out-of-area penalty
+  double p_col = 1.0;          ///< collision penalty
+  void validate() const;       ///< throws std::invalid_argument naming the bad field
 };
 
 }  // namespace hetuav

@@ -25,7 +25,7 @@ struct PrecodeReport {
   std::string method;
   std::string message;
   Precoders precoders;
-  Evaluation evaluation;           ///< the evaluator's verdict on `precoders`
+  Evaluation evaluation;  ///< the evaluator's verdict on `precoders`
   int iterations = 0;
   std::vector<double> trace;       ///< objective F after each iteration
   double rank_one_residual = 0.0;  ///< max (tr W - lambda_max) / tr W (0 for vector methods)
@@ -38,8 +38,7 @@ class Precoder {
   virtual std::string_view name() const = 0;
   /// Computes precoders for `problem`; `warm_start` (may be null) has the problem's shapes.
   /// Throws std::invalid_argument when the problem or the warm start is malformed.
-  virtual PrecodeReport precode(const PrecodingProblem& problem,
-                                const Precoders* warm_start) = 0;
+  virtual PrecodeReport precode(const PrecodingProblem& problem, const Precoders* warm_start) = 0;
 };
 
 /// Matched-filter (MRT) precoding, closed form.

@@ -13,8 +13,8 @@ namespace hetuav {
 /// One slot's precoding problem: who serves whom, who overhears whom, channels, budgets, noise.
 struct PrecodingProblem {
   int antennas = 2;
-  double noise_w = 1e-14;               ///< sigma2
-  std::vector<double> max_power_w;      ///< per UAV budget
+  double noise_w = 1e-14;                ///< sigma2
+  std::vector<double> max_power_w;       ///< per UAV budget
   std::vector<std::vector<int>> served;  ///< I_k (GT indices)
   Coverage gt_coverage;                  ///< A[k][i]: decides interference at GT i
   Coverage eve_coverage;                 ///< A[k][e]: E_k and interference at Eve e
@@ -82,8 +82,8 @@ struct Evaluation {
   std::vector<EveLinkEval> eve_links;
   std::vector<UavEval> uavs;
   int served = 0;
-  double objective = 0.0;      ///< F = min over served GTs of S_i (0 when none is served)
-  double sum_secrecy = 0.0;    ///< r_sr = sum over served GTs of S_i
+  double objective = 0.0;    ///< F = min over served GTs of S_i (0 when none is served)
+  double sum_secrecy = 0.0;  ///< r_sr = sum over served GTs of S_i
   /// Common-secrecy constraint Rc_i >= Rc_e for all i in I_k, e in E_k: the largest violation
   /// max(Rc_e - Rc_i, 0) in bit/s/Hz (0 when satisfied).
   double common_violation = 0.0;
@@ -93,7 +93,19 @@ struct Evaluation {
   bool power_ok(double tol = 1e-6) const { return power_violation <= tol; }
 };
 
+/// Received power of every stream at every node, the only thing rates depend on:
+/// gt[k][i][s] and eve[k][e][s] with s = 0 the common stream and s = 1 + j the private stream of
+/// served[k][j]. For vectors a = |h^H p|^2; for SDR matrices a = h^H W h.
+struct StreamGains {
+  std::vector<std::vector<std::vector<double>>> gt;
+  std::vector<std::vector<std::vector<double>>> eve;
+  std::vector<double> power_w;  ///< per UAV transmit power
+};
+StreamGains gains_of(const PrecodingProblem& problem, const Precoders& precoders);
+
 /// Evaluates every SINR and rate of MODEL.md section 4 for the given precoders.
 Evaluation evaluate(const PrecodingProblem& problem, const Precoders& precoders);
+/// The same from stream gains (shapes as gains_of produces; silent UAVs are ignored).
+Evaluation evaluate_gains(const PrecodingProblem& problem, const StreamGains& gains);
 
 }  // namespace hetuav

@@ -14,9 +14,10 @@ using Vec2 = Eigen::Vector2d;
 using Vec3 = Eigen::Vector3d;
 
 struct Uav {
-  Vec2 position = Vec2::Zero();  ///< horizontal position (x, y); altitude is ModelParams::altitude_m
-  double coverage_m = 50.0;      ///< C_k, horizontal coverage radius
-  int capacity = 5;              ///< N_k, max GTs served at once
+  Vec2 position =
+      Vec2::Zero();          ///< horizontal position (x, y); altitude is ModelParams::altitude_m
+  double coverage_m = 50.0;  ///< C_k, horizontal coverage radius
+  int capacity = 5;          ///< N_k, max GTs served at once
   std::optional<double> max_power_w;  ///< overrides ModelParams::max_power_w when set
 };
 
@@ -27,11 +28,11 @@ struct GroundNode {
 
 /// How GTs are placed around hot spots (documented in scenarios/README.md).
 struct HotspotGenerator {
-  int hotspots = 4;                ///< number of hot-spot centres
-  double hotspot_fraction = 0.8;   ///< share of GTs placed around hot spots; rest uniform
-  double spread_m = 30.0;          ///< per-axis scale of the offset around a centre
-  int tail_dof = 0;                ///< 0: Gaussian offsets; >0: Student-t offsets (fat tails)
-  double centre_margin = 0.15;     ///< centres uniform in [margin*D, (1-margin)*D]^2
+  int hotspots = 4;               ///< number of hot-spot centres
+  double hotspot_fraction = 0.8;  ///< share of GTs placed around hot spots; rest uniform
+  double spread_m = 30.0;         ///< per-axis scale of the offset around a centre
+  int tail_dof = 0;               ///< 0: Gaussian offsets; >0: Student-t offsets (fat tails)
+  double centre_margin = 0.15;    ///< centres uniform in [margin*D, (1-margin)*D]^2
   void validate() const;
 };
 

@@ -22,7 +22,7 @@ struct EpisodeOptions {
   std::string motion = "random";        ///< hover | random
   std::string precoder = "mrt";         ///< mrt
   double mrt_common_fraction = 0.0;
-  bool table = true;                    ///< print the per-slot table
+  bool table = true;  ///< print the per-slot table
 };
 
 /// Plays one offline episode and prints a per-slot table and a summary to `out`.

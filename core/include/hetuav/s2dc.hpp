@@ -1,0 +1,90 @@
+// S2DC: the secrecy precoder of MODEL.md section 5 (SDR + difference-of-convex iterations +
+// exact rank-one penalty), solving all UAVs jointly; each convex step is solved by Ipopt.
+//
+// Formulation (noise-normalised: h' = h sqrt(Pmax_k) / sigma, W' = W / Pmax_k, tr-budget 1):
+// - PSD constraint: every stream matrix is given to Ipopt as a factor W = V V^H with V a full
+//   complex M x M matrix (2 M^2 real variables), so W is PSD by construction and any rank is
+//   reachable, for any M. The convex step in W becomes a smooth problem in V whose KKT points
+//   with V of full rank are KKT points of the convex step (Burer-Monteiro).
+// - DC: GT rates keep log(S + N) and replace log(N) by its tangent; Eve rates replace log(S + N)
+//   by its tangent and keep -log(N). Each concave log(affine) gets a slack y <= affine(W), y >= 1.
+// - Epigraph: phi <= Sc_k / |I_k| + Rp_i^lb - sigma_ki for every served GT, c_k <= Rc_i^lb -
+//   tau_k, tau_k >= Rc_e^ub, sigma_ki >= Rp_e,i^ub, c_k, tau_k, sigma_ki >= 0. Because c_k >= 0,
+//   every iterate satisfies the common-secrecy constraint Rc_i >= Rc_e.
+// - [x]+ terms: a UAV whose common secrecy is not positive at the iterate has its common stream
+//   switched off (W_c = 0, so Rc_i = Rc_e = 0 and the constraint holds); a GT whose private
+//   secrecy is clipped at 0 contributes 0 (the tight minorant of [x]+ there). Every surrogate is
+//   therefore a minorant of the true objective, tight at the iterate: the true penalised
+//   objective never decreases (steps that would decrease it are rejected and end the start).
+// - Rank one: the objective adds mu * sum_W (v^H W v - tr W) with v the principal eigenvector of
+//   the iterate. The penalty weight grows geometrically: mu_l = min(mu0 * growth^l, mu_max).
+// - Acceleration: tangent steps shrink Eve leakage by a bounded factor per step, so plain DC
+//   creeps; after each step the move is extrapolated (factor 2..64) while the true penalised
+//   objective improves.
+// - Starts: SLNR beams with the common stream off, matched filter with and without a common
+//   stream, and the caller's warm start, all scaled into the budget; the best F is kept.
+#pragma once
+
+#include <optional>
+
+#include "hetuav/precoder.hpp"
+
+namespace hetuav {
+
+struct S2dcOptions {
+  int max_iterations = 30;            ///< DC iterations per start
+  double tolerance = 1e-4;            ///< stop when the relative improvement of F is below this
+  double penalty_initial = 0.1;       ///< mu0, bit/s/Hz per unit of normalised power
+  double penalty_growth = 2.0;        ///< mu_{l+1} = growth * mu_l
+  double penalty_max = 100.0;         ///< cap on mu
+  double rank_tolerance = 1e-3;       ///< target rank-one residual for "converged"
+  std::optional<double> deadline_ms;  ///< wall-clock budget from the call; none by default
+  double mrt_common_fraction = 0.3;   ///< common-stream share of the matched-filter start
+  /// After each accepted DC step V -> V + D, also try V + t D (t = 2, 4, ..., 64) and keep the
+  /// best true penalised objective (accelerated MM: monotonicity is kept, steps are fewer).
+  bool extrapolate = true;
+  bool use_slnr_start = true;
+  bool use_mrt_starts = true;
+  int ipopt_max_iterations = 60;  ///< per convex step (a step that needs more is discarded)
+  double ipopt_tolerance = 1e-8;
+  void validate() const;  ///< throws std::invalid_argument naming the bad field
+};
+
+/// Extra diagnostics of an S2DC run (beyond PrecodeReport).
+struct S2dcDiagnostics {
+  struct StartTrace {
+    std::string start;                       ///< slnr | mrt | mrt_common | warm
+    std::vector<double> objective;           ///< F(W) of the SDR iterates (first = the start)
+    std::vector<double> penalised_before;    ///< J_mu_l(W^l) for each step l
+    std::vector<double> penalised_after;     ///< J_mu_l(W^{l+1}) for each accepted step l
+    std::vector<double> mu;                  ///< mu_l of each step
+    std::vector<int> step_ipopt_iterations;  ///< Ipopt iterations of each step
+    std::vector<std::string> step_status;    ///< Ipopt outcome of each step
+    int rejected_steps = 0;
+    int ipopt_iterations = 0;
+    double final_objective = 0.0;  ///< F of the rank-one vectors recovered at the end
+    std::string stop_reason;
+  };
+  std::vector<StartTrace> starts;
+  std::string chosen_start;
+};
+
+class S2dcPrecoder final : public Precoder {
+ public:
+  explicit S2dcPrecoder(S2dcOptions options = {});
+  std::string_view name() const override { return "s2dc"; }
+  PrecodeReport precode(const PrecodingProblem& problem, const Precoders* warm_start) override;
+  /// As precode, also filling per-start diagnostics.
+  PrecodeReport precode(const PrecodingProblem& problem, const Precoders* warm_start,
+                        S2dcDiagnostics* diagnostics);
+  const S2dcOptions& options() const { return options_; }
+
+ private:
+  S2dcOptions options_;
+};
+
+/// SLNR beams (common stream off): for GT i of UAV k the generalised eigenvector of h h^H
+/// against sigma2/Pmax I + sum over Eves of k and the other GTs of k of h h^H, equal power.
+Precoders slnr_beams(const PrecodingProblem& problem);
+
+}  // namespace hetuav

@@ -1,0 +1,207 @@
+// The Ipopt adapter: maps a SmoothNlp onto Ipopt's TNLP. The only file that includes Ipopt.
+#include <IpIpoptApplication.hpp>
+#include <IpSolveStatistics.hpp>
+#include <IpTNLP.hpp>
+#include <algorithm>
+#include <cmath>
+#include <mutex>
+#include <stdexcept>
+
+#include "nlp.hpp"
+
+namespace hetuav::nlp {
+namespace {
+
+using Ipopt::Index;
+using Ipopt::Number;
+
+// Ipopt 3.11 + sequential MUMPS keeps global state: one solve at a time per process.
+std::mutex& ipopt_mutex() {
+  static std::mutex m;
+  return m;
+}
+
+class Adapter final : public Ipopt::TNLP {
+ public:
+  Adapter(SmoothNlp& nlp, const SolverOptions& o) : nlp_(nlp), options_(o) {
+    nlp_.jac_structure(jr_, jc_);
+    nlp_.hess_structure(hr_, hc_);
+  }
+
+  bool get_nlp_info(Index& n, Index& m, Index& nnz_jac, Index& nnz_h,
+                    IndexStyleEnum& style) override {
+    n = nlp_.n();
+    m = nlp_.m();
+    nnz_jac = static_cast<Index>(jr_.size());
+    nnz_h = static_cast<Index>(hr_.size());
+    style = C_STYLE;
+    return true;
+  }
+  bool get_bounds_info(Index, Number* xl, Number* xu, Index, Number* gl, Number* gu) override {
+    nlp_.bounds(xl, xu, gl, gu);
+    return true;
+  }
+  bool get_starting_point(Index, bool init_x, Number* x, bool init_z, Number*, Number*, Index,
+                          bool init_lambda, Number*) override {
+    if (init_z || init_lambda) return false;  // primal warm start only
+    if (init_x) nlp_.start(x);
+    return true;
+  }
+  bool eval_f(Index, const Number* x, bool, Number& f) override {
+    f = nlp_.f(x);
+    return std::isfinite(f);
+  }
+  bool eval_grad_f(Index, const Number* x, bool, Number* g) override {
+    nlp_.grad_f(x, g);
+    return true;
+  }
+  bool eval_g(Index, const Number* x, bool, Index, Number* g) override {
+    nlp_.g(x, g);
+    for (int j = 0; j < nlp_.m(); ++j)
+      if (!std::isfinite(g[j])) return false;
+    return true;
+  }
+  bool eval_jac_g(Index, const Number* x, bool, Index, Index, Index* r, Index* c,
+                  Number* v) override {
+    if (!v) {
+      std::copy(jr_.begin(), jr_.end(), r);
+      std::copy(jc_.begin(), jc_.end(), c);
+    } else {
+      nlp_.jac_values(x, v);
+    }
+    return true;
+  }
+  bool eval_h(Index, const Number* x, bool, Number sigma, Index, const Number* lambda, bool, Index,
+              Index* r, Index* c, Number* v) override {
+    if (!v) {
+      std::copy(hr_.begin(), hr_.end(), r);
+      std::copy(hc_.begin(), hc_.end(), c);
+    } else {
+      nlp_.hess_values(x, sigma, lambda, v);
+    }
+    return true;
+  }
+  bool intermediate_callback(Ipopt::AlgorithmMode, Index, Number, Number, Number, Number, Number,
+                             Number, Number, Number, Index, const Ipopt::IpoptData*,
+                             Ipopt::IpoptCalculatedQuantities*) override {
+    if (options_.deadline && std::chrono::steady_clock::now() >= *options_.deadline) {
+      timed_out_ = true;
+      return false;
+    }
+    return true;
+  }
+  void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number*,
+                         const Number*, Index, const Number*, const Number*, Number obj,
+                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    if (x) x_.assign(x, x + n);
+    obj_ = obj;
+  }
+
+  std::vector<double> x_;
+  double obj_ = 0.0;
+  bool timed_out_ = false;
+
+ private:
+  SmoothNlp& nlp_;
+  SolverOptions options_;
+  std::vector<int> jr_, jc_, hr_, hc_;
+};
+
+SolveStatus map_status(Ipopt::ApplicationReturnStatus s, bool timed_out) {
+  switch (s) {
+    case Ipopt::Solve_Succeeded:
+      return SolveStatus::kOptimal;
+    case Ipopt::Solved_To_Acceptable_Level:
+      return SolveStatus::kAcceptable;
+    case Ipopt::Maximum_Iterations_Exceeded:
+      return SolveStatus::kIterationLimit;
+    case Ipopt::Maximum_CpuTime_Exceeded:
+      return SolveStatus::kTimeLimit;
+    case Ipopt::User_Requested_Stop:
+      return timed_out ? SolveStatus::kTimeLimit : SolveStatus::kNumericalError;
+    case Ipopt::Infeasible_Problem_Detected:
+    case Ipopt::Restoration_Failed:
+      return SolveStatus::kInfeasible;
+    default:
+      return SolveStatus::kNumericalError;
+  }
+}
+
+}  // namespace
+
+const char* to_string(SolveStatus s) {
+  switch (s) {
+    case SolveStatus::kOptimal:
+      return "optimal";
+    case SolveStatus::kAcceptable:
+      return "acceptable";
+    case SolveStatus::kIterationLimit:
+      return "iteration_limit";
+    case SolveStatus::kTimeLimit:
+      return "time_limit";
+    case SolveStatus::kInfeasible:
+      return "infeasible";
+    case SolveStatus::kNumericalError:
+      return "numerical_error";
+  }
+  return "numerical_error";
+}
+
+void SolverOptions::validate() const {
+  if (!(tol > 0.0) || !(acceptable_tol >= tol)) throw std::invalid_argument("nlp: bad tolerances");
+  if (max_iter < 1) throw std::invalid_argument("nlp: max_iter must be >= 1");
+}
+
+SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
+  options.validate();
+  SolveResult result;
+  if (options.deadline && std::chrono::steady_clock::now() >= *options.deadline) {
+    result.status = SolveStatus::kTimeLimit;
+    result.message = "deadline passed before the solve";
+    return result;
+  }
+  Ipopt::SmartPtr<Adapter> adapter = new Adapter(nlp, options);
+  std::lock_guard<std::mutex> lock(ipopt_mutex());
+  // One application for the process (registering Ipopt's options is costly); the options are
+  // set afresh before every solve.
+  static Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  static bool initialised = false;
+  if (!initialised) {
+    app = new Ipopt::IpoptApplication(false, false);
+    if (app->Initialize("") != Ipopt::Solve_Succeeded) {
+      result.message = "Ipopt failed to initialise";
+      return result;
+    }
+    initialised = true;
+  }
+  auto opts = app->Options();
+  opts->SetIntegerValue("print_level", 0);
+  opts->SetStringValue("sb", "yes");
+  opts->SetStringValue("hessian_approximation", "exact");
+  opts->SetNumericValue("tol", options.tol);
+  opts->SetNumericValue("acceptable_tol", options.acceptable_tol);
+  opts->SetNumericValue("constr_viol_tol", options.constr_viol_tol);
+  opts->SetIntegerValue("max_iter", options.max_iter);
+  opts->SetStringValue("mu_strategy", options.mu_strategy);
+  opts->SetNumericValue("mu_init", options.mu_init);
+  if (options.warm_start) {
+    opts->SetNumericValue("bound_push", 1e-6);
+    opts->SetNumericValue("bound_frac", 1e-6);
+  }
+  Ipopt::ApplicationReturnStatus st;
+  try {
+    st = app->OptimizeTNLP(adapter);
+  } catch (...) {
+    result.message = "Ipopt threw an exception";
+    return result;
+  }
+  result.status = map_status(st, adapter->timed_out_);
+  result.x = adapter->x_;
+  result.objective = adapter->obj_;
+  if (auto stats = app->Statistics(); Ipopt::IsValid(stats))
+    result.iterations = stats->IterationCount();
+  result.message = std::string("Ipopt status ") + std::to_string(static_cast<int>(st));
+  return result;
+}
+
+}  // namespace hetuav::nlp

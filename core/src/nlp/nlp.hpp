@@ -1,0 +1,72 @@
+// A smooth nonlinear program with exact first and second derivatives, described without any
+// solver types. The Ipopt adapter (ipopt_solver.cpp) is the only code that sees Ipopt.
+//
+//   minimise f(x)  subject to  x_lo <= x <= x_hi,  g_lo <= g(x) <= g_hi
+//
+// Sparse structures are (row, col) lists fixed at set-up; the Hessian of the Lagrangian
+// sigma * f + sum_j lambda_j g_j is given by its lower triangle.
+#pragma once
+
+#include <chrono>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace hetuav::nlp {
+
+inline constexpr double kInf = 1e20;  // Ipopt's default "no bound" magnitude
+
+class SmoothNlp {
+ public:
+  virtual ~SmoothNlp() = default;
+  virtual int n() const = 0;
+  virtual int m() const = 0;
+  virtual void bounds(double* x_lo, double* x_hi, double* g_lo, double* g_hi) const = 0;
+  virtual void start(double* x0) const = 0;
+  virtual double f(const double* x) = 0;
+  virtual void grad_f(const double* x, double* grad) = 0;
+  virtual void g(const double* x, double* g) = 0;
+  /// Jacobian structure (called once) and values in the same order.
+  virtual void jac_structure(std::vector<int>& rows, std::vector<int>& cols) const = 0;
+  virtual void jac_values(const double* x, double* values) = 0;
+  /// Lower-triangular Hessian-of-the-Lagrangian structure (row >= col) and values.
+  virtual void hess_structure(std::vector<int>& rows, std::vector<int>& cols) const = 0;
+  virtual void hess_values(const double* x, double sigma, const double* lambda, double* values) = 0;
+};
+
+enum class SolveStatus {
+  kOptimal,         ///< converged to tolerance
+  kAcceptable,      ///< converged to the acceptable tolerance
+  kIterationLimit,  ///< iteration budget used up
+  kTimeLimit,       ///< the time budget (deadline) ran out
+  kInfeasible,      ///< locally infeasible / restoration failed
+  kNumericalError,  ///< evaluation error, too-small step, or another solver failure
+};
+const char* to_string(SolveStatus s);
+
+struct SolverOptions {
+  double tol = 1e-8;                     ///< Ipopt `tol`
+  double acceptable_tol = 1e-6;          ///< Ipopt `acceptable_tol`
+  double constr_viol_tol = 1e-9;         ///< Ipopt `constr_viol_tol` (absolute)
+  int max_iter = 300;                    ///< Ipopt `max_iter`
+  std::string mu_strategy = "monotone";  ///< Ipopt `mu_strategy`
+  double mu_init = 0.1;                  ///< Ipopt `mu_init` (small for starts near the optimum)
+  std::optional<std::chrono::steady_clock::time_point> deadline;  ///< wall-clock budget
+  bool warm_start = true;  ///< start from SmoothNlp::start with small bound pushes
+  void validate() const;
+};
+
+struct SolveResult {
+  SolveStatus status = SolveStatus::kNumericalError;
+  std::vector<double> x;  ///< final primal point (filled for every status that has one)
+  double objective = 0.0;
+  int iterations = 0;
+  std::string message;
+};
+
+/// Solves the NLP with Ipopt (MUMPS, exact Hessian, silent). Thread-safe: Ipopt 3.11 with
+/// sequential MUMPS is not re-entrant, so calls are serialised by a process-wide mutex.
+SolveResult solve(SmoothNlp& nlp, const SolverOptions& options);
+
+}  // namespace hetuav::nlp

@@ -1,0 +1,255 @@
+#include "quad_log_nlp.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <stdexcept>
+
+namespace hetuav::nlp {
+namespace {
+constexpr double kLn2 = std::numbers::ln2;
+
+// Merges duplicate blocks (summing G) and duplicate scalars, so every (row, variable) pair
+// appears once in the Jacobian.
+void canonicalise(QuadLogRow& r) {
+  std::map<int, CMat> q;
+  for (auto& [b, G] : r.quad) {
+    auto it = q.find(b);
+    if (it == q.end()) {
+      q.emplace(b, std::move(G));
+    } else {
+      it->second += G;
+    }
+  }
+  r.quad.assign(q.begin(), q.end());
+  std::map<int, double> lin, lg;
+  for (auto [v, a] : r.linear) lin[v] += a;
+  for (auto [v, b] : r.logs) lg[v] += b;
+  r.linear.assign(lin.begin(), lin.end());
+  r.logs.assign(lg.begin(), lg.end());
+}
+
+// Sorted union of a row's scalar variables (linear and log).
+std::vector<int> scalar_vars(const QuadLogRow& r) {
+  std::vector<int> v;
+  for (auto [i, a] : r.linear) v.push_back(i);
+  for (auto [i, b] : r.logs) v.push_back(i);
+  std::sort(v.begin(), v.end());
+  v.erase(std::unique(v.begin(), v.end()), v.end());
+  return v;
+}
+}  // namespace
+
+QuadLogNlp::QuadLogNlp(int antennas, int columns, int blocks, int scalars)
+    : M_(antennas), C_(columns), blocks_(blocks), scalars_(scalars) {
+  if (M_ < 1 || C_ < 1 || blocks_ < 0 || scalars_ < 0)
+    throw std::invalid_argument("QuadLogNlp: bad sizes");
+  block_size_ = 2 * M_ * C_;
+  n_ = blocks_ * block_size_ + scalars_;
+  x_lo_.assign(static_cast<std::size_t>(n_), -kInf);
+  x_hi_.assign(static_cast<std::size_t>(n_), kInf);
+  x0_.assign(static_cast<std::size_t>(n_), 0.0);
+}
+
+void QuadLogNlp::set_scalar_bounds(int v, double lo, double hi) {
+  x_lo_[static_cast<std::size_t>(scalar_index(v))] = lo;
+  x_hi_[static_cast<std::size_t>(scalar_index(v))] = hi;
+}
+
+int QuadLogNlp::add_row(QuadLogRow row) {
+  if (finalized_) throw std::logic_error("QuadLogNlp: add_row after finalize");
+  rows_.push_back(std::move(row));
+  return static_cast<int>(rows_.size()) - 1;
+}
+
+void QuadLogNlp::finalize() {
+  canonicalise(objective_);
+  for (auto& r : rows_) canonicalise(r);
+  // Jacobian.
+  jac_rows_.clear();
+  jac_cols_.clear();
+  row_jac_begin_.clear();
+  for (std::size_t r = 0; r < rows_.size(); ++r) {
+    row_jac_begin_.push_back(static_cast<int>(jac_rows_.size()));
+    for (const auto& [b, G] : rows_[r].quad)
+      for (int j = 0; j < block_size_; ++j) {
+        jac_rows_.push_back(static_cast<int>(r));
+        jac_cols_.push_back(block_offset(b) + j);
+      }
+    for (int v : scalar_vars(rows_[r])) {
+      jac_rows_.push_back(static_cast<int>(r));
+      jac_cols_.push_back(scalar_index(v));
+    }
+  }
+  row_jac_begin_.push_back(static_cast<int>(jac_rows_.size()));
+  // Hessian: every block's column blocks, then the diagonal of every scalar inside a log.
+  hess_rows_.clear();
+  hess_cols_.clear();
+  for (int b = 0; b < blocks_; ++b)
+    for (int c = 0; c < C_; ++c) {
+      const int base = block_offset(b) + c * 2 * M_;
+      for (int i = 0; i < 2 * M_; ++i)
+        for (int j = 0; j <= i; ++j) {
+          hess_rows_.push_back(base + i);
+          hess_cols_.push_back(base + j);
+        }
+    }
+  std::vector<bool> in_log(static_cast<std::size_t>(scalars_), false);
+  for (auto [v, b] : objective_.logs) in_log[static_cast<std::size_t>(v)] = true;
+  for (const auto& r : rows_)
+    for (auto [v, b] : r.logs) in_log[static_cast<std::size_t>(v)] = true;
+  log_vars_.clear();
+  log_hess_pos_.assign(static_cast<std::size_t>(scalars_), -1);
+  for (int v = 0; v < scalars_; ++v)
+    if (in_log[static_cast<std::size_t>(v)]) {
+      log_hess_pos_[static_cast<std::size_t>(v)] = static_cast<int>(hess_rows_.size());
+      log_vars_.push_back(v);
+      hess_rows_.push_back(scalar_index(v));
+      hess_cols_.push_back(scalar_index(v));
+    }
+  finalized_ = true;
+}
+
+void QuadLogNlp::set_start(const std::vector<CMat>& blocks, const std::vector<double>& scalars) {
+  if (static_cast<int>(blocks.size()) != blocks_ || static_cast<int>(scalars.size()) != scalars_)
+    throw std::invalid_argument("QuadLogNlp::set_start: wrong sizes");
+  for (int b = 0; b < blocks_; ++b) {
+    const CMat& V = blocks[static_cast<std::size_t>(b)];
+    for (int c = 0; c < C_; ++c)
+      for (int m = 0; m < M_; ++m) {
+        const std::size_t at = static_cast<std::size_t>(block_offset(b) + c * 2 * M_ + m);
+        x0_[at] = V(m, c).real();
+        x0_[at + static_cast<std::size_t>(M_)] = V(m, c).imag();
+      }
+  }
+  for (int v = 0; v < scalars_; ++v)
+    x0_[static_cast<std::size_t>(scalar_index(v))] = scalars[static_cast<std::size_t>(v)];
+}
+
+CMat QuadLogNlp::block_value(const double* x, int b) const {
+  CMat V(M_, C_);
+  for (int c = 0; c < C_; ++c)
+    for (int m = 0; m < M_; ++m) {
+      const int at = block_offset(b) + c * 2 * M_ + m;
+      V(m, c) = {x[at], x[at + M_]};
+    }
+  return V;
+}
+
+double QuadLogNlp::row_value(const QuadLogRow& row, const double* x) const {
+  double v = row.constant;
+  for (const auto& [b, G] : row.quad) {
+    const CMat V = block_value(x, b);
+    v += (V.adjoint() * G * V).trace().real();
+  }
+  for (auto [i, a] : row.linear) v += a * x[scalar_index(i)];
+  for (auto [i, c] : row.logs) v += c * std::log2(x[scalar_index(i)]);
+  return v;
+}
+
+void QuadLogNlp::bounds(double* x_lo, double* x_hi, double* g_lo, double* g_hi) const {
+  std::copy(x_lo_.begin(), x_lo_.end(), x_lo);
+  std::copy(x_hi_.begin(), x_hi_.end(), x_hi);
+  for (std::size_t r = 0; r < rows_.size(); ++r) {
+    g_lo[r] = rows_[r].lo;
+    g_hi[r] = rows_[r].hi;
+  }
+}
+
+void QuadLogNlp::start(double* x0) const { std::copy(x0_.begin(), x0_.end(), x0); }
+
+void QuadLogNlp::row_gradient_dense(const QuadLogRow& row, const double* x, double* out) const {
+  std::fill(out, out + n_, 0.0);
+  for (const auto& [b, G] : row.quad) {
+    const CMat GV = 2.0 * (G * block_value(x, b));
+    for (int c = 0; c < C_; ++c)
+      for (int m = 0; m < M_; ++m) {
+        const int at = block_offset(b) + c * 2 * M_ + m;
+        out[at] += GV(m, c).real();
+        out[at + M_] += GV(m, c).imag();
+      }
+  }
+  for (auto [i, a] : row.linear) out[scalar_index(i)] += a;
+  for (auto [i, c] : row.logs) out[scalar_index(i)] += c / (x[scalar_index(i)] * kLn2);
+}
+
+void QuadLogNlp::grad_f(const double* x, double* grad) { row_gradient_dense(objective_, x, grad); }
+
+void QuadLogNlp::g(const double* x, double* g) {
+  for (std::size_t r = 0; r < rows_.size(); ++r) g[r] = row_value(rows_[r], x);
+}
+
+void QuadLogNlp::jac_structure(std::vector<int>& rows, std::vector<int>& cols) const {
+  if (!finalized_) throw std::logic_error("QuadLogNlp: finalize() not called");
+  rows = jac_rows_;
+  cols = jac_cols_;
+}
+
+void QuadLogNlp::jac_values(const double* x, double* values) {
+  for (std::size_t r = 0; r < rows_.size(); ++r) {
+    const QuadLogRow& row = rows_[r];
+    int at = row_jac_begin_[r];
+    for (const auto& [b, G] : row.quad) {
+      const CMat GV = 2.0 * (G * block_value(x, b));
+      for (int c = 0; c < C_; ++c) {
+        for (int m = 0; m < M_; ++m) values[at + c * 2 * M_ + m] = GV(m, c).real();
+        for (int m = 0; m < M_; ++m) values[at + c * 2 * M_ + M_ + m] = GV(m, c).imag();
+      }
+      at += block_size_;
+    }
+    // Scalars in sorted order, linear and log parts merged.
+    const std::vector<int> vars = scalar_vars(row);
+    for (int v : vars) {
+      double d = 0.0;
+      for (auto [i, a] : row.linear)
+        if (i == v) d += a;
+      for (auto [i, c] : row.logs)
+        if (i == v) d += c / (x[scalar_index(i)] * kLn2);
+      values[at++] = d;
+    }
+  }
+}
+
+void QuadLogNlp::hess_structure(std::vector<int>& rows, std::vector<int>& cols) const {
+  if (!finalized_) throw std::logic_error("QuadLogNlp: finalize() not called");
+  rows = hess_rows_;
+  cols = hess_cols_;
+}
+
+void QuadLogNlp::hess_values(const double* x, double sigma, const double* lambda, double* values) {
+  std::vector<CMat> H(static_cast<std::size_t>(blocks_), CMat::Zero(M_, M_));
+  std::vector<double> logc(static_cast<std::size_t>(scalars_), 0.0);
+  for (const auto& [b, G] : objective_.quad) H[static_cast<std::size_t>(b)] += sigma * G;
+  for (auto [v, c] : objective_.logs) logc[static_cast<std::size_t>(v)] += sigma * c;
+  for (std::size_t r = 0; r < rows_.size(); ++r) {
+    const double l = lambda[r];
+    if (l == 0.0) continue;
+    for (const auto& [b, G] : rows_[r].quad) H[static_cast<std::size_t>(b)] += l * G;
+    for (auto [v, c] : rows_[r].logs) logc[static_cast<std::size_t>(v)] += l * c;
+  }
+  int at = 0;
+  for (int b = 0; b < blocks_; ++b) {
+    const CMat& Hb = H[static_cast<std::size_t>(b)];
+    for (int c = 0; c < C_; ++c)
+      for (int i = 0; i < 2 * M_; ++i)
+        for (int j = 0; j <= i; ++j) {
+          double v;
+          if (i < M_) {
+            v = 2.0 * Hb(i, j).real();
+          } else if (j < M_) {
+            v = 2.0 * Hb(i - M_, j).imag();
+          } else {
+            v = 2.0 * Hb(i - M_, j - M_).real();
+          }
+          values[at++] = v;
+        }
+  }
+  for (int v : log_vars_) {
+    const double y = x[scalar_index(v)];
+    values[log_hess_pos_[static_cast<std::size_t>(v)]] =
+        -logc[static_cast<std::size_t>(v)] / (y * y * kLn2);
+  }
+}
+
+}  // namespace hetuav::nlp

@@ -1,0 +1,79 @@
+// A structured NLP whose every function is a "quad-log row":
+//
+//   r(x) = c0 + sum_s tr(V_s^H G_rs V_s) + sum_v a_v x_v + sum_y b_y log2(x_y)
+//
+// with V_s complex M x C_s matrix blocks of the variable vector (real parts then imaginary parts
+// per column), G_rs Hermitian M x M, x_v scalar variables and log2 of positive scalars. SINR-type
+// rates, powers and the rank-one penalty are all of this form, so S2DC's convex steps and the
+// direct NLP baseline share one exact-derivative implementation:
+//   gradient of tr(V^H G V) is 2 G V (split into real/imag parts),
+//   its Hessian is 2 [[Re G, -Im G], [Im G, Re G]] per column (constant),
+//   the Hessian of b log2(y) is -b / (y^2 ln 2).
+#pragma once
+
+#include <Eigen/Core>
+#include <complex>
+#include <vector>
+
+#include "nlp.hpp"
+
+namespace hetuav::nlp {
+
+using CMat = Eigen::MatrixXcd;
+
+struct QuadLogRow {
+  double constant = 0.0;
+  std::vector<std::pair<int, CMat>> quad;      ///< (block, G) with G Hermitian M x M
+  std::vector<std::pair<int, double>> linear;  ///< (scalar, coefficient)
+  std::vector<std::pair<int, double>> logs;    ///< (scalar, coefficient of log2)
+  double lo = -kInf, hi = kInf;                ///< row bounds (ignored for the objective)
+};
+
+class QuadLogNlp final : public SmoothNlp {
+ public:
+  /// `blocks` matrix blocks of M x columns each, followed by `scalars` scalar variables.
+  QuadLogNlp(int antennas, int columns, int blocks, int scalars);
+
+  int block_offset(int b) const { return b * block_size_; }
+  int scalar_index(int v) const { return blocks_ * block_size_ + v; }
+  void set_scalar_bounds(int v, double lo, double hi);
+  void set_objective(QuadLogRow row) { objective_ = std::move(row); }
+  int add_row(QuadLogRow row);
+  /// Must be called after the rows are added and before solving.
+  void finalize();
+
+  void set_start(const std::vector<CMat>& blocks, const std::vector<double>& scalars);
+  CMat block_value(const double* x, int b) const;
+  double row_value(const QuadLogRow& row, const double* x) const;
+  const std::vector<QuadLogRow>& rows() const { return rows_; }
+
+  int n() const override { return n_; }
+  int m() const override { return static_cast<int>(rows_.size()); }
+  void bounds(double* x_lo, double* x_hi, double* g_lo, double* g_hi) const override;
+  void start(double* x0) const override;
+  double f(const double* x) override { return row_value(objective_, x); }
+  void grad_f(const double* x, double* grad) override;
+  void g(const double* x, double* g) override;
+  void jac_structure(std::vector<int>& rows, std::vector<int>& cols) const override;
+  void jac_values(const double* x, double* values) override;
+  void hess_structure(std::vector<int>& rows, std::vector<int>& cols) const override;
+  void hess_values(const double* x, double sigma, const double* lambda, double* values) override;
+
+ private:
+  void row_gradient_dense(const QuadLogRow& row, const double* x, double* out) const;
+
+  int M_, C_, blocks_, scalars_, block_size_, n_;
+  std::vector<double> x_lo_, x_hi_, x0_;
+  QuadLogRow objective_;
+  std::vector<QuadLogRow> rows_;
+  // Jacobian layout: for each row, the offsets of its entries.
+  std::vector<int> jac_rows_, jac_cols_;
+  std::vector<int> row_jac_begin_;
+  // Hessian layout: per block and column the lower triangle of a 2M x 2M block, then log diagonals.
+  std::vector<int> hess_rows_, hess_cols_;
+  std::vector<int> log_vars_;      // scalars that appear inside a log (diagonal Hessian entries)
+  std::vector<int> log_hess_pos_;  // position of each scalar's diagonal entry (-1 if none)
+  bool finalized_ = false;
+};
+
+}  // namespace hetuav::nlp

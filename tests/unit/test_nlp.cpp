@@ -1,0 +1,120 @@
+// The quad-log NLP's exact derivatives against central finite differences.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "hetuav/random.hpp"
+#include "nlp/quad_log_nlp.hpp"
+
+namespace {
+
+using hetuav::nlp::CMat;
+using hetuav::nlp::QuadLogNlp;
+using hetuav::nlp::QuadLogRow;
+
+constexpr double kStep = 1e-6;
+constexpr double kGradTol = 1e-6;  // relative to max(1, |value|)
+
+CMat random_hermitian(hetuav::Rng& rng, int M) {
+  CMat A(M, M);
+  for (int i = 0; i < M; ++i)
+    for (int j = 0; j < M; ++j) A(i, j) = {rng.normal(), rng.normal()};
+  return A + A.adjoint();
+}
+
+QuadLogNlp make(hetuav::Rng& rng) {
+  const int M = 3, C = 2, B = 2, S = 3;
+  QuadLogNlp q(M, C, B, S);
+  QuadLogRow f;
+  f.quad.emplace_back(0, random_hermitian(rng, M));
+  f.linear.emplace_back(0, 0.7);
+  f.logs.emplace_back(1, -1.3);
+  q.set_objective(f);
+  for (int r = 0; r < 3; ++r) {
+    QuadLogRow row;
+    row.constant = rng.normal();
+    row.quad.emplace_back(r % B, random_hermitian(rng, M));
+    if (r == 1) row.quad.emplace_back(0, random_hermitian(rng, M));  // duplicate block: merged
+    row.linear.emplace_back(r % S, rng.normal());
+    row.logs.emplace_back(1, rng.normal());
+    row.logs.emplace_back(2, rng.normal());
+    row.linear.emplace_back(2, rng.normal());  // same scalar in linear and log parts
+    q.add_row(row);
+  }
+  q.finalize();
+  return q;
+}
+
+TEST(QuadLogNlp, DerivativesMatchFiniteDifferences) {
+  hetuav::Rng rng(42);
+  QuadLogNlp q = make(rng);
+  const int n = q.n(), m = q.m();
+  std::vector<double> x(static_cast<std::size_t>(n));
+  for (auto& v : x) v = rng.normal();
+  for (int s = 0; s < 3; ++s) x[static_cast<std::size_t>(q.scalar_index(s))] = 0.5 + rng.uniform();
+  // Gradient of f.
+  std::vector<double> grad(static_cast<std::size_t>(n));
+  q.grad_f(x.data(), grad.data());
+  for (int i = 0; i < n; ++i) {
+    auto xp = x, xm = x;
+    xp[i] += kStep;
+    xm[i] -= kStep;
+    const double fd = (q.f(xp.data()) - q.f(xm.data())) / (2 * kStep);
+    EXPECT_NEAR(grad[i], fd, kGradTol * std::max(1.0, std::abs(fd))) << "df/dx" << i;
+  }
+  // Jacobian.
+  std::vector<int> jr, jc;
+  q.jac_structure(jr, jc);
+  std::vector<double> jv(jr.size());
+  q.jac_values(x.data(), jv.data());
+  std::vector<std::vector<double>> J(static_cast<std::size_t>(m),
+                                     std::vector<double>(static_cast<std::size_t>(n), 0.0));
+  for (std::size_t e = 0; e < jr.size(); ++e) J[jr[e]][jc[e]] += jv[e];
+  for (int i = 0; i < n; ++i) {
+    auto xp = x, xm = x;
+    xp[i] += kStep;
+    xm[i] -= kStep;
+    std::vector<double> gp(static_cast<std::size_t>(m)), gm(static_cast<std::size_t>(m));
+    q.g(xp.data(), gp.data());
+    q.g(xm.data(), gm.data());
+    for (int r = 0; r < m; ++r) {
+      const double fd = (gp[r] - gm[r]) / (2 * kStep);
+      EXPECT_NEAR(J[r][i], fd, kGradTol * std::max(1.0, std::abs(fd))) << "dg" << r << "/dx" << i;
+    }
+  }
+  // Hessian of the Lagrangian against differences of the Lagrangian gradient.
+  const double sigma = 0.8;
+  const std::vector<double> lambda{0.3, -1.1, 0.6};
+  auto lag_grad = [&](const std::vector<double>& xx) {
+    std::vector<double> g(static_cast<std::size_t>(n));
+    q.grad_f(xx.data(), g.data());
+    for (auto& v : g) v *= sigma;
+    std::vector<double> vals(jr.size());
+    q.jac_values(xx.data(), vals.data());
+    for (std::size_t e = 0; e < jr.size(); ++e) g[jc[e]] += lambda[jr[e]] * vals[e];
+    return g;
+  };
+  std::vector<int> hr, hc;
+  q.hess_structure(hr, hc);
+  std::vector<double> hv(hr.size());
+  q.hess_values(x.data(), sigma, lambda.data(), hv.data());
+  std::vector<std::vector<double>> H(static_cast<std::size_t>(n),
+                                     std::vector<double>(static_cast<std::size_t>(n), 0.0));
+  for (std::size_t e = 0; e < hr.size(); ++e) {
+    ASSERT_GE(hr[e], hc[e]) << "Hessian entries must be in the lower triangle";
+    H[hr[e]][hc[e]] += hv[e];
+    if (hr[e] != hc[e]) H[hc[e]][hr[e]] += hv[e];
+  }
+  for (int i = 0; i < n; ++i) {
+    auto xp = x, xm = x;
+    xp[i] += kStep;
+    xm[i] -= kStep;
+    const auto gp = lag_grad(xp), gm = lag_grad(xm);
+    for (int j = 0; j < n; ++j) {
+      const double fd = (gp[j] - gm[j]) / (2 * kStep);
+      EXPECT_NEAR(H[j][i], fd, 1e-5 * std::max(1.0, std::abs(fd))) << "H" << j << "," << i;
+    }
+  }
+}
+
+}  // namespace

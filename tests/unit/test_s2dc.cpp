@@ -1,0 +1,230 @@
+// S2DC against independent references: the MISO wiretap secrecy capacity (closed form via
+// Eigen's generalised eigensolver), matched filtering, and its own monotonicity guarantee.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+#include "hetuav/random.hpp"
+#include "hetuav/s2dc.hpp"
+
+namespace {
+
+using hetuav::CVec;
+
+constexpr double kCapacityRelTol = 0.01;  // the 1 %
+constexpr double kRankTol = 1e-3;         // MODEL.md: residual <= 1e-3 at convergence
+constexpr double kMonotoneSlack = 1e-7;   // relative, solver accuracy
+
+// A random single-UAV problem with model path loss: GT 10-100 m away, Eve 10-250 m away.
+hetuav::PrecodingProblem wiretap_instance(int M, std::uint64_t seed) {
+  hetuav::ModelParams mp;
+  mp.antennas = M;
+  hetuav::Rng rng(seed);
+  const hetuav::Vec2 uav(200, 200);
+  const double rg = rng.uniform(10, 100), ag = rng.uniform(0, 6.283);
+  const double re = rng.uniform(10, 250), ae = rng.uniform(0, 6.283);
+  const std::vector<hetuav::GroundNode> gts{{uav + rg * hetuav::Vec2(std::cos(ag), std::sin(ag))}};
+  const std::vector<hetuav::GroundNode> eves{{uav + re * hetuav::Vec2(std::cos(ae), std::sin(ae))}};
+  std::vector<hetuav::Uav> uavs{{uav, 400.0, 1, {}}};
+  auto ch = hetuav::generate_channels(mp, {uav}, gts, eves, seed, 0);
+  return hetuav::make_problem(mp, uavs, {uav}, gts, eves, std::move(ch), {{0}});
+}
+
+// log2 lambda_max(I + rho h h^H, I + rho g g^H), clipped at 0.
+double wiretap_capacity(const hetuav::PrecodingProblem& p) {
+  const double rho = p.max_power_w[0] / p.noise_w;
+  const CVec& h = p.channels.gt[0][0];
+  const CVec& g = p.channels.eve[0][0];
+  const int M = p.antennas;
+  const Eigen::MatrixXcd A = Eigen::MatrixXcd::Identity(M, M) + rho * h * h.adjoint();
+  const Eigen::MatrixXcd B = Eigen::MatrixXcd::Identity(M, M) + rho * g * g.adjoint();
+  // Hermitian-definite pencil through its real symmetric embedding.
+  Eigen::MatrixXd Ar(2 * M, 2 * M), Br(2 * M, 2 * M);
+  Ar << A.real(), -A.imag(), A.imag(), A.real();
+  Br << B.real(), -B.imag(), B.imag(), B.real();
+  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> es(Ar, Br);
+  return std::max(0.0, std::log2(es.eigenvalues().maxCoeff()));
+}
+
+TEST(S2dc, MeetsTheMisoWiretapCapacity) {
+  hetuav::S2dcPrecoder s2dc;
+  for (int M : {2, 4, 8}) {
+    int below = 0;
+    double worst = 1e9;
+    for (int t = 0; t < 50; ++t) {
+      const auto prob = wiretap_instance(M, 1000 * M + t);
+      const double cs = wiretap_capacity(prob);
+      const auto r = s2dc.precode(prob, nullptr);
+      worst = std::min(worst, r.evaluation.objective - (1 - kCapacityRelTol) * cs);
+      if (r.evaluation.objective < (1 - kCapacityRelTol) * cs) ++below;
+      EXPECT_TRUE(r.evaluation.power_ok(1e-9));
+      EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6));
+    }
+    EXPECT_EQ(below, 0) << "M = " << M << ", worst margin " << worst;
+  }
+}
+
+}  // namespace
+
+namespace {
+
+// Random multi-UAV problems: 1-3 UAVs (overlapping coverage), 1-4 GTs each, 0-3 Eves.
+hetuav::PrecodingProblem random_problem(std::uint64_t seed, int M = 2) {
+  hetuav::ModelParams mp;
+  mp.antennas = M;
+  hetuav::Rng rng(seed);
+  const int K = static_cast<int>(rng.uniform_int(1, 3));
+  std::vector<hetuav::Uav> uavs;
+  std::vector<hetuav::Vec2> pos;
+  for (int k = 0; k < K; ++k) {
+    const double x = rng.uniform(150, 250), y = rng.uniform(150, 250);
+    pos.emplace_back(x, y);
+    uavs.push_back({pos.back(), 120.0, static_cast<int>(rng.uniform_int(1, 4)), {}});
+  }
+  std::vector<hetuav::GroundNode> gts, eves;
+  const int N = static_cast<int>(rng.uniform_int(1, 8)),
+            E = static_cast<int>(rng.uniform_int(0, 3));
+  for (int i = 0; i < N; ++i) {
+    const double x = rng.uniform(120, 280), y = rng.uniform(120, 280);
+    gts.push_back({{x, y}});
+  }
+  for (int e = 0; e < E; ++e) {
+    const double x = rng.uniform(100, 300), y = rng.uniform(100, 300);
+    eves.push_back({{x, y}});
+  }
+  auto ch = hetuav::generate_channels(mp, pos, gts, eves, seed, 0);
+  std::vector<double> radii;
+  std::vector<int> caps;
+  for (const auto& u : uavs) {
+    radii.push_back(u.coverage_m);
+    caps.push_back(u.capacity);
+  }
+  const auto assoc = hetuav::greedy_association(hetuav::coverage(pos, radii, gts), caps, ch);
+  return hetuav::make_problem(mp, uavs, pos, gts, eves, std::move(ch), assoc.served);
+}
+
+TEST(S2dc, PenalisedObjectiveNeverDecreasesAndBeatsMatchedFilter) {
+  hetuav::S2dcOptions o;
+  o.max_iterations = 10;
+  hetuav::S2dcPrecoder s2dc(o);
+  hetuav::MrtPrecoder mrt;
+  int steps = 0, rejected = 0;
+  for (std::uint64_t t = 0; t < 12; ++t) {
+    const auto prob = random_problem(500 + t);
+    hetuav::S2dcDiagnostics d;
+    const auto r = s2dc.precode(prob, nullptr, &d);
+    for (const auto& st : d.starts) {
+      ASSERT_EQ(st.penalised_before.size(), st.penalised_after.size());
+      for (std::size_t l = 0; l < st.penalised_before.size(); ++l) {
+        const double b = st.penalised_before[l], a = st.penalised_after[l];
+        ++steps;
+        // A rejected step is the safeguard; it must stay the exception.
+        if (a < b - kMonotoneSlack * std::max(1.0, std::abs(b))) ++rejected;
+      }
+      EXPECT_LE(st.rejected_steps, 1);  // a rejected step ends the start
+    }
+    const double f_mrt = mrt.precode(prob, nullptr).evaluation.objective;
+    EXPECT_GE(r.evaluation.objective, f_mrt - 1e-9) << "instance " << t;
+    EXPECT_TRUE(r.evaluation.power_ok(1e-9));
+    EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6))
+        << "instance " << t << " violation " << r.evaluation.common_violation;
+    EXPECT_LE(r.rank_one_residual, kRankTol) << "instance " << t;
+    ASSERT_FALSE(r.trace.empty());
+    // The trace holds F of the rank-one precoders of every accepted iterate; the answer is the
+    // best of them.
+    EXPECT_DOUBLE_EQ(*std::max_element(r.trace.begin(), r.trace.end()), r.evaluation.objective);
+  }
+  EXPECT_GT(steps, 20);
+  EXPECT_LE(rejected * 10, steps) << rejected << " of " << steps << " DC steps decreased";
+}
+
+}  // namespace
+
+namespace {
+
+TEST(S2dc, DeadlineReturnsBestFeasibleIterateFlagged) {
+  hetuav::S2dcOptions o;
+  o.deadline_ms = 1.0;  // far too short for the whole solve
+  hetuav::S2dcPrecoder s2dc(o);
+  const auto prob = random_problem(77);
+  ASSERT_GT(prob.served_count(), 0);
+  const auto r = s2dc.precode(prob, nullptr);
+  EXPECT_EQ(r.status, hetuav::PrecodeStatus::kDeadline);
+  EXPECT_TRUE(r.evaluation.power_ok(1e-9));
+  EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6));
+  EXPECT_TRUE(std::isfinite(r.evaluation.objective));
+}
+
+TEST(S2dc, NoServedGts) {
+  auto prob = random_problem(3);
+  for (auto& s : prob.served) s.clear();
+  const auto r = hetuav::S2dcPrecoder().precode(prob, nullptr);
+  EXPECT_EQ(r.status, hetuav::PrecodeStatus::kNoServedGts);
+  EXPECT_EQ(r.evaluation.objective, 0.0);
+  for (const auto& u : r.precoders) EXPECT_EQ(u.power(), 0.0);
+}
+
+TEST(S2dc, WarmStartFromItsOwnAnswerIsNoWorse) {
+  const auto prob = random_problem(11);
+  hetuav::S2dcOptions o;
+  o.max_iterations = 8;
+  hetuav::S2dcPrecoder s2dc(o);
+  const auto first = s2dc.precode(prob, nullptr);
+  const auto second = s2dc.precode(prob, &first.precoders);
+  EXPECT_GE(second.evaluation.objective, first.evaluation.objective - 1e-9);
+}
+
+TEST(S2dc, SingleAntennaWorks) {
+  const auto prob = random_problem(21, 1);
+  const auto r = hetuav::S2dcPrecoder().precode(prob, nullptr);
+  EXPECT_GE(r.evaluation.objective,
+            hetuav::MrtPrecoder().precode(prob, nullptr).evaluation.objective - 1e-9);
+  EXPECT_TRUE(r.evaluation.power_ok(1e-9));
+}
+
+TEST(S2dc, ConcurrentCallsMatchSequentialOnes) {
+  // Ipopt 3.11 + MUMPS is not re-entrant: the adapter serialises solves. Four threads solving
+  // different problems at once must give exactly the sequential answers (and not crash).
+  hetuav::S2dcOptions o;
+  o.max_iterations = 4;
+  std::vector<hetuav::PrecodingProblem> probs;
+  for (int t = 0; t < 4; ++t) probs.push_back(random_problem(900 + t));
+  std::vector<double> seq, par(4);
+  for (const auto& p : probs)
+    seq.push_back(hetuav::S2dcPrecoder(o).precode(p, nullptr).evaluation.objective);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t)
+    threads.emplace_back([&, t] {
+      par[t] = hetuav::S2dcPrecoder(o).precode(probs[t], nullptr).evaluation.objective;
+    });
+  for (auto& th : threads) th.join();
+  for (int t = 0; t < 4; ++t) EXPECT_EQ(seq[t], par[t]) << t;
+}
+
+TEST(S2dc, OptionsAreValidated) {
+  auto bad = [](auto mutate) {
+    hetuav::S2dcOptions o;
+    mutate(o);
+    EXPECT_THROW(o.validate(), std::invalid_argument);
+    EXPECT_THROW(hetuav::S2dcPrecoder{o}, std::invalid_argument);
+  };
+  bad([](auto& o) { o.max_iterations = 0; });
+  bad([](auto& o) { o.tolerance = 0.0; });
+  bad([](auto& o) { o.tolerance = std::nan(""); });
+  bad([](auto& o) { o.penalty_growth = 0.5; });
+  bad([](auto& o) { o.penalty_max = 0.0; });
+  bad([](auto& o) { o.deadline_ms = -1.0; });
+  bad([](auto& o) { o.mrt_common_fraction = 1.0; });
+  EXPECT_NO_THROW(hetuav::S2dcOptions{}.validate());
+}
+
+TEST(S2dc, MalformedWarmStartThrows) {
+  const auto prob = random_problem(5);
+  hetuav::Precoders w(static_cast<std::size_t>(prob.uavs()) + 1);
+  EXPECT_THROW(hetuav::S2dcPrecoder().precode(prob, &w), std::invalid_argument);
+}
+
+}  // namespace
