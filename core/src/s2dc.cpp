@@ -506,6 +506,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     Surrogate sg = build_surrogate(in);
     nlp::SolverOptions so;
     so.tol = o.ipopt_tolerance;
+    so.mu_init = o.ipopt_mu_init;
     so.acceptable_tol = std::max(o.ipopt_tolerance, 1e-6);
     so.max_iter = o.ipopt_max_iterations;
     so.deadline = deadline;
@@ -606,6 +607,7 @@ void S2dcOptions::validate() const {
     throw std::invalid_argument("mrt_common_fraction must be in [0, 1)");
   if (ipopt_max_iterations < 1) throw std::invalid_argument("ipopt_max_iterations must be >= 1");
   if (!(ipopt_tolerance > 0.0)) throw std::invalid_argument("ipopt_tolerance must be > 0");
+  if (!(ipopt_mu_init > 0.0)) throw std::invalid_argument("ipopt_mu_init must be > 0");
 }
 
 Precoders slnr_beams(const PrecodingProblem& problem) {

@@ -46,7 +46,9 @@ struct S2dcOptions {
   bool use_slnr_start = true;
   bool use_mrt_starts = true;
   int ipopt_max_iterations = 60;  ///< per convex step (a step that needs more is discarded)
-  double ipopt_tolerance = 1e-8;
+  double ipopt_tolerance = 1e-6;  ///< Ipopt tol per step (the monotone safeguard rejects bad steps)
+  /// Ipopt's initial barrier parameter: each step starts at a feasible point near its optimum.
+  double ipopt_mu_init = 1e-3;
   void validate() const;  ///< throws std::invalid_argument naming the bad field
 };
 
