@@ -43,6 +43,7 @@ class QuadLogNlp final : public SmoothNlp {
   void finalize();
 
   void set_start(const std::vector<CMat>& blocks, const std::vector<double>& scalars);
+  void set_start_vector(std::vector<double> x0) { x0_ = std::move(x0); }
   CMat block_value(const double* x, int b) const;
   double row_value(const QuadLogRow& row, const double* x) const;
   const std::vector<QuadLogRow>& rows() const { return rows_; }

@@ -1,0 +1,304 @@
+#include "precoding_common.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "hetuav/random.hpp"
+#include "hetuav/s2dc.hpp"
+
+namespace hetuav::detail {
+
+PrecodingProblem normalise(const PrecodingProblem& in) {
+  PrecodingProblem p = in;
+  const double inv_sigma = 1.0 / std::sqrt(in.noise_w);
+  for (std::size_t k = 0; k < p.served.size(); ++k) {
+    const double s = std::sqrt(in.max_power_w[k]) * inv_sigma;
+    for (auto& h : p.channels.gt[k]) h *= s;
+    for (auto& h : p.channels.eve[k]) h *= s;
+    p.max_power_w[k] = 1.0;
+  }
+  p.noise_w = 1.0;
+  return p;
+}
+
+double lambda_max(const CMat& V, CMat* eigvec) {
+  const CMat W = V * V.adjoint();
+  Eigen::SelfAdjointEigenSolver<CMat> es(W);
+  const Eigen::Index top = W.rows() - 1;
+  if (eigvec) *eigvec = es.eigenvectors().col(top);
+  return std::max(0.0, es.eigenvalues()[top]);
+}
+
+StreamGains gains_of_iterate(const PrecodingProblem& np, const Iterate& it) {
+  StreamGains g;
+  const std::size_t K = it.size();
+  g.gt.resize(K);
+  g.eve.resize(K);
+  for (std::size_t k = 0; k < K; ++k) {
+    auto stream_gains = [&](const CVec& h) {
+      std::vector<double> out;
+      for (const CMat& V : it[k]) out.push_back((V.adjoint() * h).squaredNorm());
+      return out;
+    };
+    for (const auto& h : np.channels.gt[k]) g.gt[k].push_back(stream_gains(h));
+    for (const auto& h : np.channels.eve[k]) g.eve[k].push_back(stream_gains(h));
+    double p = 0.0;
+    for (const CMat& V : it[k]) p += V.squaredNorm();
+    g.power_w.push_back(p);
+  }
+  return g;
+}
+
+double penalty_sum(const Iterate& it) {
+  double s = 0.0;
+  for (const auto& u : it)
+    for (const CMat& V : u) {
+      const double tr = V.squaredNorm();
+      if (tr > 0.0) s += lambda_max(V) - tr;
+    }
+  return s;
+}
+
+double rank_residual(const Iterate& it) {
+  double r = 0.0;
+  for (const auto& u : it)
+    for (const CMat& V : u) {
+      const double tr = V.squaredNorm();
+      if (tr > 1e-12) r = std::max(r, (tr - lambda_max(V)) / tr);
+    }
+  return r;
+}
+
+// Rank-one recovery p = sqrt(lambda_max) v, back in watts.
+Precoders recover(const PrecodingProblem& original, const Iterate& it) {
+  Precoders out = zero_precoders(original);
+  for (std::size_t k = 0; k < it.size(); ++k) {
+    const double scale = std::sqrt(original.max_power_w[k]);
+    for (std::size_t s = 0; s < it[k].size(); ++s) {
+      CMat v;
+      const double lm = lambda_max(it[k][s], &v);
+      const CVec p = scale * std::sqrt(lm) * v.col(0);
+      if (s == 0) {
+        out[k].common = p;
+      } else {
+        out[k].priv[s - 1] = p;
+      }
+    }
+  }
+  return out;
+}
+
+// Scales one UAV's factors into the normalised budget sum tr(W) <= 1.
+void project_power(std::vector<CMat>& streams) {
+  double power = 0.0;
+  for (const CMat& V : streams) power += V.squaredNorm();
+  if (power > 1.0)
+    for (CMat& V : streams) V /= std::sqrt(power);
+}
+
+// Rank-one rounding can leave a tiny common-secrecy violation (Rc_e slightly above Rc_i). For
+// each UAV that violates it, scale its common stream down (bisection; 0 always satisfies it).
+void repair_common(const PrecodingProblem& problem, Precoders& pc, Evaluation& ev) {
+  constexpr double kTol = 1e-9;
+  for (std::size_t k = 0; k < pc.size(); ++k) {
+    auto violation = [&](const Evaluation& e) {
+      return e.uavs[k].max_eve_common_rate - e.uavs[k].min_gt_common_rate;
+    };
+    if (problem.served[k].empty() || violation(ev) <= kTol) continue;
+    const CVec c = pc[k].common;
+    double lo = 0.0, hi = 1.0;
+    for (int it = 0; it < 40; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      pc[k].common = mid * c;
+      (violation(evaluate(problem, pc)) <= kTol ? lo : hi) = mid;
+    }
+    pc[k].common = lo * c;
+    ev = evaluate(problem, pc);
+  }
+}
+
+Iterate iterate_from(const PrecodingProblem& original, const Precoders& pc, int columns) {
+  const int M = original.antennas;
+  Iterate it(pc.size());
+  Rng rng(0x5344'5243);  // fixed: starts are reproducible
+  for (std::size_t k = 0; k < pc.size(); ++k) {
+    const double inv = 1.0 / std::sqrt(original.max_power_w[k]);
+    auto make = [&](const CVec& p) {
+      CMat V = CMat::Zero(M, columns);
+      const double n = p.norm() * inv;
+      if (n == 0.0) return V;
+      V.col(0) = p * inv;
+      for (int c = 1; c < columns; ++c)
+        for (int m = 0; m < M; ++m)
+          V(m, c) = 1e-3 * n * std::complex<double>(rng.normal(), rng.normal());
+      return V;
+    };
+    it[k].push_back(original.served[k].empty() ? CMat(CMat::Zero(M, columns)) : make(pc[k].common));
+    for (const auto& p : pc[k].priv) it[k].push_back(make(p));
+    project_power(it[k]);
+  }
+  return it;
+}
+
+std::vector<Start> standard_starts(const PrecodingProblem& problem, const Precoders* warm,
+                                   bool slnr, bool mrt, double mrt_common_fraction) {
+  std::vector<Start> starts;
+  if (warm) {
+    Precoders w = *warm;
+    bool any = false;
+    for (std::size_t k = 0; k < w.size(); ++k) {
+      const double p = w[k].power();
+      any = any || p > 0.0;
+      if (p > problem.max_power_w[k]) {
+        const double s = std::sqrt(problem.max_power_w[k] / p);
+        w[k].common *= s;
+        for (auto& v : w[k].priv) v *= s;
+      }
+    }
+    if (any) starts.push_back({"warm", std::move(w)});
+  }
+  if (slnr) starts.push_back({"slnr", slnr_beams(problem)});
+  if (mrt) {
+    starts.push_back({"mrt", MrtPrecoder::beams(problem, 0.0)});
+    if (mrt_common_fraction > 0.0)
+      starts.push_back({"mrt_common", MrtPrecoder::beams(problem, mrt_common_fraction)});
+  }
+  if (starts.empty()) starts.push_back({"mrt", MrtPrecoder::beams(problem, 0.0)});
+  return starts;
+}
+
+double Affine::value(const Iterate& it) const {
+  double v = c0;
+  for (const auto& t : terms)
+    v +=
+        t.coef * (it[static_cast<std::size_t>(t.k)][static_cast<std::size_t>(t.s)].adjoint() * *t.h)
+                     .squaredNorm();
+  return v;
+}
+
+Affine Affine::without(int k, int s) const {
+  Affine a = *this;
+  a.terms.erase(std::remove_if(a.terms.begin(), a.terms.end(),
+                               [&](const Term& t) { return t.k == k && t.s == s; }),
+                a.terms.end());
+  return a;
+}
+
+namespace {
+// Every stream of UAV kk (if it serves anyone) as seen through channel h.
+void add_streams(Affine& a, const PrecodingProblem& np, int kk, const CVec& h, int first) {
+  const auto ukk = static_cast<std::size_t>(kk);
+  if (np.served[ukk].empty()) return;
+  for (std::size_t s = static_cast<std::size_t>(first); s < np.served[ukk].size() + 1; ++s)
+    a.terms.push_back({kk, static_cast<int>(s), 1.0, &h});
+}
+}  // namespace
+
+Affine RsmaTerms::gt_N(int k, int i) const {
+  Affine a;
+  const auto ui = static_cast<std::size_t>(i);
+  add_streams(a, np, k, np.channels.gt[static_cast<std::size_t>(k)][ui], 1);
+  for (int kk = 0; kk < np.uavs(); ++kk)
+    if (kk != k && np.gt_coverage[static_cast<std::size_t>(kk)][ui])
+      add_streams(a, np, kk, np.channels.gt[static_cast<std::size_t>(kk)][ui], 0);
+  return a;
+}
+
+Affine RsmaTerms::gt_B(int k, int i) const {
+  Affine a = gt_N(k, i);
+  a.terms.push_back(
+      {k, 0, 1.0, &np.channels.gt[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)]});
+  return a;
+}
+
+Affine RsmaTerms::eve_Z(int k, int e) const {
+  Affine a;
+  const auto ue = static_cast<std::size_t>(e);
+  add_streams(a, np, k, np.channels.eve[static_cast<std::size_t>(k)][ue], 1);
+  for (int kk = 0; kk < np.uavs(); ++kk)
+    if (kk != k && np.eve_coverage[static_cast<std::size_t>(kk)][ue])
+      add_streams(a, np, kk, np.channels.eve[static_cast<std::size_t>(kk)][ue], 0);
+  return a;
+}
+
+Affine RsmaTerms::eve_U(int k, int e) const {
+  Affine a = eve_Z(k, e);
+  a.terms.push_back(
+      {k, 0, 1.0, &np.channels.eve[static_cast<std::size_t>(k)][static_cast<std::size_t>(e)]});
+  return a;
+}
+
+NlpBuilder::NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector<bool>>& variable,
+                       int columns)
+    : np_(np), columns_(columns) {
+  block_.resize(variable.size());
+  for (std::size_t k = 0; k < variable.size(); ++k)
+    for (bool v : variable[k]) block_[k].push_back(v ? blocks_++ : -1);
+}
+
+int NlpBuilder::scalar(double lo, double hi, double start) {
+  scalars_.push_back({lo, hi, start});
+  return static_cast<int>(scalars_.size()) - 1;
+}
+
+void NlpBuilder::add_affine(nlp::QuadLogRow& row, const Affine& a, double scale) const {
+  for (const auto& t : a.terms) {
+    const int b = block(t.k, t.s);
+    if (b < 0) continue;
+    row.quad.emplace_back(b, (scale * t.coef) * (*t.h * t.h->adjoint()));
+  }
+}
+
+int NlpBuilder::slack(const Affine& X, double xr, double start, bool upper) {
+  const int y = scalar(1.0 / xr, nlp::kInf, start / xr);  // X >= 1 always
+  nlp::QuadLogRow r;                                      // y - X/xr <= 0 (upper) or >= 0
+  r.linear.emplace_back(y, 1.0);
+  r.constant = -X.c0 / xr;
+  add_affine(r, X, -1.0 / xr);
+  if (upper) {
+    r.hi = 0.0;
+  } else {
+    r.lo = 0.0;
+  }
+  rows_.push_back(std::move(r));
+  return y;
+}
+
+void NlpBuilder::add_tangent(nlp::QuadLogRow& row, const Affine& X, double xl, double kappa) const {
+  constexpr double kLn2 = std::numbers::ln2;
+  row.constant += kappa * (std::log2(xl) - 1.0 / kLn2 + X.c0 / (xl * kLn2));
+  add_affine(row, X, kappa / (xl * kLn2));
+}
+
+std::unique_ptr<nlp::QuadLogNlp> NlpBuilder::build(nlp::QuadLogRow objective,
+                                                   const Iterate& start) {
+  const int M = np_.antennas;
+  for (std::size_t k = 0; k < block_.size(); ++k) {
+    nlp::QuadLogRow r;
+    for (int b : block_[k])
+      if (b >= 0) r.quad.emplace_back(b, CMat::Identity(M, M));
+    if (r.quad.empty()) continue;
+    r.hi = 1.0;
+    rows_.push_back(std::move(r));
+  }
+  auto q =
+      std::make_unique<nlp::QuadLogNlp>(M, columns_, blocks_, static_cast<int>(scalars_.size()));
+  for (std::size_t v = 0; v < scalars_.size(); ++v)
+    q->set_scalar_bounds(static_cast<int>(v), scalars_[v].lo, scalars_[v].hi);
+  q->set_objective(std::move(objective));
+  for (auto& r : rows_) q->add_row(std::move(r));
+  q->finalize();
+  std::vector<CMat> blocks(static_cast<std::size_t>(blocks_));
+  for (std::size_t k = 0; k < block_.size(); ++k)
+    for (std::size_t s = 0; s < block_[k].size(); ++s)
+      if (block_[k][s] >= 0) blocks[static_cast<std::size_t>(block_[k][s])] = start[k][s];
+  std::vector<double> x0;
+  for (const auto& sc : scalars_) x0.push_back(sc.start);
+  q->set_start(blocks, x0);
+  return q;
+}
+
+}  // namespace hetuav::detail

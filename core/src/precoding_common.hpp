@@ -1,0 +1,112 @@
+// Internal machinery shared by the S2DC and direct-NLP precoders: the noise-normalised problem,
+// factor iterates W = V V^H, rank-one recovery, budget projection, the common-constraint repair,
+// the standard starts, and affine stream-gain expressions (the arguments of every rate's logs).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "hetuav/precoder.hpp"
+#include "nlp/quad_log_nlp.hpp"
+
+namespace hetuav::detail {
+
+using nlp::CMat;
+
+/// h' = h sqrt(Pmax_k) / sigma, noise 1, budget 1: gains are SNRs at full power.
+PrecodingProblem normalise(const PrecodingProblem& in);
+
+/// V[k][s]: factor of stream s of UAV k (s = 0 common, 1 + j private j); W = V V^H.
+using Iterate = std::vector<std::vector<CMat>>;
+
+double lambda_max(const CMat& V, CMat* eigvec = nullptr);
+StreamGains gains_of_iterate(const PrecodingProblem& np, const Iterate& it);
+/// sum over streams of lambda_max(W) - tr(W) (<= 0).
+double penalty_sum(const Iterate& it);
+/// max over streams of (tr W - lambda_max) / tr W.
+double rank_residual(const Iterate& it);
+/// Rank-one recovery p = sqrt(lambda_max) v, back in watts.
+Precoders recover(const PrecodingProblem& original, const Iterate& it);
+/// Scales one UAV's factors into the normalised budget sum tr(W) <= 1.
+void project_power(std::vector<CMat>& streams);
+/// Scales down the common stream of every UAV that violates Rc_i >= Rc_e (bisection).
+void repair_common(const PrecodingProblem& problem, Precoders& pc, Evaluation& ev);
+/// Factor iterate of precoders (watts) with `columns` columns; extra columns get a small
+/// deterministic perturbation so an SDR can leave rank one. Scaled into the budget.
+Iterate iterate_from(const PrecodingProblem& original, const Precoders& pc, int columns);
+
+/// A named starting point.
+struct Start {
+  std::string name;
+  Precoders precoders;
+};
+/// SLNR beams with the common stream off, matched filter without and with a common stream
+/// (share `mrt_common_fraction`, skipped when 0), and the caller's warm start (first, scaled
+/// into the budget) when it carries power.
+std::vector<Start> standard_starts(const PrecodingProblem& problem, const Precoders* warm,
+                                   bool slnr, bool mrt, double mrt_common_fraction);
+
+/// An affine function of stream gains: c0 + sum coef * ||V_(k,s)^H h||^2.
+struct Affine {
+  double c0 = 1.0;
+  struct Term {
+    int k, s;
+    double coef;
+    const CVec* h;
+  };
+  std::vector<Term> terms;
+  double value(const Iterate& it) const;
+  /// A copy without the terms of stream (k, s).
+  Affine without(int k, int s) const;
+};
+
+/// The arguments of the logs of every rate of MODEL.md section 4 (noise 1):
+/// GT i of UAV k: N = 1 + own privates + interference, B = N + common, D = N - own private;
+/// Eve e of UAV k: Z = 1 + privates + interference, U = Z + common, Y = U - private j.
+/// Silent UAVs contribute nothing; streams that are not variables simply carry zero factors.
+struct RsmaTerms {
+  const PrecodingProblem& np;
+  Affine gt_N(int k, int i) const;
+  Affine gt_B(int k, int i) const;
+  Affine gt_D(int k, int i, int j) const { return gt_N(k, i).without(k, j + 1); }
+  Affine eve_Z(int k, int e) const;
+  Affine eve_U(int k, int e) const;
+  Affine eve_Y(int k, int e, int j) const { return eve_U(k, e).without(k, j + 1); }
+};
+
+/// Assembles a QuadLogNlp over stream factors: block map, scalar variables, rows.
+class NlpBuilder {
+ public:
+  /// Maps stream (k, s) to a matrix block when variable[k][s]; M x columns factors.
+  NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector<bool>>& variable,
+             int columns);
+  int block(int k, int s) const {
+    return block_[static_cast<std::size_t>(k)][static_cast<std::size_t>(s)];
+  }
+  const std::vector<std::vector<int>>& blocks() const { return block_; }
+  int scalar(double lo, double hi, double start);
+  void row(nlp::QuadLogRow r) { rows_.push_back(std::move(r)); }
+  /// Adds scale * (the affine's stream-gain terms) to a row (streams without a block skipped).
+  void add_affine(nlp::QuadLogRow& row, const Affine& a, double scale) const;
+  /// Slack y for log2 X, scaled by the reference value xr: y <= X/xr (upper = true) or
+  /// y >= X/xr, started at X(start)/xr. Returns y; log2 X ~ log2 y + log2 xr.
+  int slack(const Affine& X, double xr, double start, bool upper);
+  /// Adds kappa * (tangent of log2 X at the point where X = xl) to a row.
+  void add_tangent(nlp::QuadLogRow& row, const Affine& X, double xl, double kappa) const;
+  /// Builds the NLP with `objective`, adding one power row sum tr(W) <= 1 per UAV.
+  std::unique_ptr<nlp::QuadLogNlp> build(nlp::QuadLogRow objective, const Iterate& start);
+
+ private:
+  const PrecodingProblem& np_;
+  int columns_;
+  int blocks_ = 0;
+  std::vector<std::vector<int>> block_;
+  struct ScalarSpec {
+    double lo, hi, start;
+  };
+  std::vector<ScalarSpec> scalars_;
+  std::vector<nlp::QuadLogRow> rows_;
+};
+
+}  // namespace hetuav::detail
