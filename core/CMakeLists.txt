@@ -12,6 +12,8 @@ add_library(hetuav_core
   src/environment.cpp
   src/simple_policies.cpp
   src/s2dc.cpp
+  src/zf.cpp
+  src/direct.cpp
   src/precoding_common.cpp
   src/nlp/quad_log_nlp.cpp
   src/nlp/ipopt_solver.cpp

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "hetuav/baselines.hpp"
 #include "hetuav/random.hpp"
 #include "hetuav/s2dc.hpp"
 
@@ -160,7 +161,10 @@ std::vector<Start> standard_starts(const PrecodingProblem& problem, const Precod
     }
     if (any) starts.push_back({"warm", std::move(w)});
   }
-  if (slnr) starts.push_back({"slnr", slnr_beams(problem)});
+  if (slnr) {
+    starts.push_back({"slnr", slnr_beams(problem)});
+    starts.push_back({"zf", ZfPrecoder::beams(problem)});
+  }
   if (mrt) {
     starts.push_back({"mrt", MrtPrecoder::beams(problem, 0.0)});
     if (mrt_common_fraction > 0.0)

@@ -41,7 +41,7 @@ struct Start {
   std::string name;
   Precoders precoders;
 };
-/// SLNR beams with the common stream off, matched filter without and with a common stream
+/// SLNR and null-steering beams with the common stream off, matched filter without and with a common stream
 /// (share `mrt_common_fraction`, skipped when 0), and the caller's warm start (first, scaled
 /// into the budget) when it carries power.
 std::vector<Start> standard_starts(const PrecodingProblem& problem, const Precoders* warm,

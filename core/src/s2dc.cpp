@@ -246,8 +246,12 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
         double eve_max = 0.0;
         for (const auto& link : ev.eve_links)
           if (link.uav == static_cast<int>(k)) eve_max = std::max(eve_max, link.private_rate[j]);
-        on.push_back(ev.gts[static_cast<std::size_t>(np.served[k][j])].private_rate - eve_max >=
-                     0.0);
+        // A clipped private term contributes its tight minorant 0, except when F is already 0:
+        // then the unclipped rate (a looser minorant) lets the step climb out of the flat
+        // region, and the true objective cannot fall below 0.
+        on.push_back(ev.objective <= 0.0 ||
+                     ev.gts[static_cast<std::size_t>(np.served[k][j])].private_rate - eve_max >=
+                         0.0);
       }
       in.priv_on.push_back(std::move(on));
     }

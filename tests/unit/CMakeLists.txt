@@ -8,6 +8,7 @@ add_executable(unit_tests
   test_scenario.cpp
   test_s2dc.cpp
   test_nlp.cpp
+  test_baselines.cpp
 )
 target_link_libraries(unit_tests PRIVATE hetuav_cli hetuav::api hetuav::core GTest::gtest_main
   hetuav_warnings)

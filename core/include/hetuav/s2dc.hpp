@@ -16,13 +16,16 @@
 //   secrecy is clipped at 0 contributes 0 (the tight minorant of [x]+ there). Every surrogate is
 //   therefore a minorant of the true objective, tight at the iterate: the true penalised
 //   objective never decreases (steps that would decrease it are rejected and end the start).
+//   Exception: at F = 0 clipped private terms keep their unclipped rates (a looser minorant) so
+//   the iterations can leave the flat region; F cannot fall below 0 there.
 // - Rank one: the objective adds mu * sum_W (v^H W v - tr W) with v the principal eigenvector of
 //   the iterate. The penalty weight grows geometrically: mu_l = min(mu0 * growth^l, mu_max).
 // - Acceleration: tangent steps shrink Eve leakage by a bounded factor per step, so plain DC
 //   creeps; after each step the move is extrapolated (factor 2..64) while the true penalised
 //   objective improves.
-// - Starts: SLNR beams with the common stream off, matched filter with and without a common
-//   stream, and the caller's warm start, all scaled into the budget; the best F is kept.
+// - Starts: SLNR and null-steering (zf) beams with the common stream off, matched filter with
+//   and without a common stream, and the caller's warm start, all scaled into the budget; the
+//   best F is kept.
 #pragma once
 
 #include <optional>

@@ -1,0 +1,57 @@
+// Baseline precoders behind the same interface as S2DC, evaluated by the same evaluator:
+// null-steering toward the UAV's Eves (`zf`) and a direct local NLP over the precoding vectors
+// (`direct`). The matched filter (`mrt`) lives in precoder.hpp.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string_view>
+
+#include "hetuav/precoder.hpp"
+
+namespace hetuav {
+
+/// Null-steering: each private beam is the served GT's channel projected onto the orthogonal
+/// complement of the UAV's Eves' channels (needs M > |E_k|; otherwise, or when the projection
+/// vanishes, the matched filter). No common stream; the budget is split equally.
+class ZfPrecoder final : public Precoder {
+ public:
+  std::string_view name() const override { return "zf"; }
+  PrecodeReport precode(const PrecodingProblem& problem, const Precoders* warm_start) override;
+  static Precoders beams(const PrecodingProblem& problem, int* fallbacks = nullptr);
+};
+
+struct DirectOptions {
+  int max_iterations = 500;  ///< Ipopt iterations per start
+  double tolerance = 1e-7;   ///< Ipopt tol
+  std::optional<double> deadline_ms;
+  double mrt_common_fraction = 0.3;  ///< common share of the matched-filter start
+  void validate() const;
+};
+
+/// Direct local NLP: maximise the epigraph of min_i S_i over the precoding vectors themselves
+/// (exact rates: each log argument gets a slack bounded in the direction that makes the model
+/// a relaxation-free reformulation; the common-secrecy constraint is enforced), solved by Ipopt
+/// from the standard starts (warm, SLNR, matched filter with and without a common stream); the
+/// best F is kept.
+class DirectPrecoder final : public Precoder {
+ public:
+  explicit DirectPrecoder(DirectOptions options = {});
+  std::string_view name() const override { return "direct"; }
+  PrecodeReport precode(const PrecodingProblem& problem, const Precoders* warm_start) override;
+
+ private:
+  DirectOptions options_;
+};
+
+/// Options shared by every method of the API (`options` of /v1/precode).
+struct MethodOptions {
+  int max_iterations = 30;
+  double tolerance = 1e-4;
+  std::optional<double> deadline_ms;
+};
+/// The precoder of a method name (s2dc, mrt, zf, direct); throws std::invalid_argument on an
+/// unknown name. For `direct`, max_iterations counts Ipopt iterations (x20 of the DC budget).
+std::unique_ptr<Precoder> make_precoder(std::string_view method, const MethodOptions& options);
+
+}  // namespace hetuav

@@ -1,0 +1,214 @@
+// The direct local NLP baseline over precoding vectors (see baselines.hpp).
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "hetuav/baselines.hpp"
+#include "hetuav/s2dc.hpp"
+#include "nlp/quad_log_nlp.hpp"
+#include "precoding_common.hpp"
+
+namespace hetuav {
+namespace {
+
+using namespace detail;
+using nlp::QuadLogRow;
+using Clock = std::chrono::steady_clock;
+
+// Builds the exact epigraph NLP over rank-one factors (one column per stream) at a start.
+// Each log2 X is replaced by log2 y + log2 X(start) with a slack y bounded so that the model
+// can only under-state secrecy: y <= X/X0 where log2 X helps (it enters a "<= 0" row with a
+// minus sign: GT numerators, Eve denominators), y >= X/X0 where it hurts. At an optimum the
+// slacks are tight, so the model is exact.
+struct DirectModel {
+  std::unique_ptr<nlp::QuadLogNlp> nlp;
+  std::vector<std::vector<int>> block;
+};
+
+DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const Evaluation& ev) {
+  const int K = np.uavs();
+  const RsmaTerms T{np};
+  std::vector<std::vector<bool>> variable(static_cast<std::size_t>(K));
+  for (int k = 0; k < K; ++k) {
+    const std::size_t n = np.served[static_cast<std::size_t>(k)].size();
+    variable[static_cast<std::size_t>(k)].assign(n + 1, n > 0);
+  }
+  NlpBuilder nb(np, variable, 1);
+  // sign * log2 X added to a "row <= 0" through a slack that can only over-state the row:
+  // +log2 X gets y >= X/X0, -log2 X gets y <= X/X0.
+  auto add_log = [&](QuadLogRow& row, const Affine& X, double sign) {
+    const double x0 = X.value(start);
+    const int y = nb.slack(X, x0, x0, /*upper=*/sign < 0);
+    row.logs.emplace_back(y, sign);
+    row.constant += sign * std::log2(x0);
+  };
+  const int phi = nb.scalar(-nlp::kInf, nlp::kInf, ev.objective);
+  for (int k = 0; k < K; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    const auto& served = np.served[uk];
+    const int n = static_cast<int>(served.size());
+    if (n == 0) continue;
+    const std::vector<int> eves = np.eves_of(k);
+    const double tau0 = ev.uavs[uk].max_eve_common_rate;
+    const int c = nb.scalar(0.0, nlp::kInf, std::max(0.0, ev.uavs[uk].min_gt_common_rate - tau0));
+    const int tau = eves.empty() ? -1 : nb.scalar(0.0, nlp::kInf, tau0);
+    for (int i : served) {  // c + tau <= log2 B_i - log2 N_i
+      QuadLogRow r;
+      r.linear.emplace_back(c, 1.0);
+      if (tau >= 0) r.linear.emplace_back(tau, 1.0);
+      add_log(r, T.gt_B(k, i), -1.0);
+      add_log(r, T.gt_N(k, i), +1.0);
+      r.hi = 0.0;
+      nb.row(std::move(r));
+    }
+    for (int e : eves) {  // log2 U_e - log2 Z_e <= tau
+      QuadLogRow r;
+      add_log(r, T.eve_U(k, e), +1.0);
+      add_log(r, T.eve_Z(k, e), -1.0);
+      r.linear.emplace_back(tau, -1.0);
+      r.hi = 0.0;
+      nb.row(std::move(r));
+    }
+    for (int j = 0; j < n; ++j) {
+      const int i = served[static_cast<std::size_t>(j)];
+      int sigma = -1;
+      if (!eves.empty()) {
+        double s0 = 0.0;
+        for (const auto& link : ev.eve_links)
+          if (link.uav == k) s0 = std::max(s0, link.private_rate[static_cast<std::size_t>(j)]);
+        sigma = nb.scalar(0.0, nlp::kInf, s0);
+        for (int e : eves) {  // log2 U_e - log2 Y_ej <= sigma
+          QuadLogRow r;
+          add_log(r, T.eve_U(k, e), +1.0);
+          add_log(r, T.eve_Y(k, e, j), -1.0);
+          r.linear.emplace_back(sigma, -1.0);
+          r.hi = 0.0;
+          nb.row(std::move(r));
+        }
+      }
+      QuadLogRow r;  // phi <= c/n + log2 N_i - log2 D_i - sigma
+      r.linear.emplace_back(phi, 1.0);
+      r.linear.emplace_back(c, -1.0 / n);
+      add_log(r, T.gt_N(k, i), -1.0);
+      add_log(r, T.gt_D(k, i, j), +1.0);
+      if (sigma >= 0) r.linear.emplace_back(sigma, 1.0);
+      r.hi = 0.0;
+      nb.row(std::move(r));
+    }
+  }
+  QuadLogRow f;
+  f.linear.emplace_back(phi, -1.0);
+  DirectModel m;
+  m.block = nb.blocks();
+  m.nlp = nb.build(std::move(f), start);
+  return m;
+}
+
+}  // namespace
+
+void DirectOptions::validate() const {
+  if (max_iterations < 1) throw std::invalid_argument("direct max_iterations must be >= 1");
+  if (!(tolerance > 0.0 && tolerance < 1.0))
+    throw std::invalid_argument("direct tolerance must be in (0, 1)");
+  if (deadline_ms && !(std::isfinite(*deadline_ms) && *deadline_ms > 0.0))
+    throw std::invalid_argument("deadline_ms must be finite and > 0");
+  if (!(mrt_common_fraction >= 0.0 && mrt_common_fraction < 1.0))
+    throw std::invalid_argument("mrt_common_fraction must be in [0, 1)");
+}
+
+DirectPrecoder::DirectPrecoder(DirectOptions options) : options_(options) { options_.validate(); }
+
+PrecodeReport DirectPrecoder::precode(const PrecodingProblem& problem,
+                                      const Precoders* warm_start) {
+  const auto t0 = Clock::now();
+  problem.validate();
+  if (warm_start) check_shapes(problem, *warm_start);
+  PrecodeReport r;
+  r.method = "direct";
+  auto finish = [&]() {
+    r.solve_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    return r;
+  };
+  if (problem.served_count() == 0) {
+    r.status = PrecodeStatus::kNoServedGts;
+    r.message = "no UAV serves a GT";
+    r.precoders = zero_precoders(problem);
+    r.evaluation = evaluate(problem, r.precoders);
+    r.trace = {0.0};
+    return finish();
+  }
+  std::optional<Clock::time_point> deadline;
+  if (options_.deadline_ms)
+    deadline = t0 + std::chrono::duration_cast<Clock::duration>(
+                        std::chrono::duration<double, std::milli>(*options_.deadline_ms));
+  const PrecodingProblem np = normalise(problem);
+  bool have = false, hit_deadline = false, hit_limit = false;
+  for (const auto& s :
+       standard_starts(problem, warm_start, true, true, options_.mrt_common_fraction)) {
+    Precoders best_here = s.precoders;
+    Evaluation ev = evaluate(problem, best_here);
+    repair_common(problem, best_here, ev);
+    if (!hit_deadline) {
+      Iterate start = iterate_from(problem, best_here, 1);
+      const Evaluation nev = evaluate_gains(np, gains_of_iterate(np, start));
+      DirectModel m = build_direct(np, start, nev);
+      nlp::SolverOptions so;
+      so.tol = options_.tolerance;
+      so.max_iter = options_.max_iterations;
+      so.deadline = deadline;
+      so.warm_start = false;
+      const nlp::SolveResult res = nlp::solve(*m.nlp, so);
+      r.iterations += res.iterations;
+      hit_deadline = res.status == nlp::SolveStatus::kTimeLimit;
+      hit_limit = hit_limit || res.status == nlp::SolveStatus::kIterationLimit;
+      if (!res.x.empty()) {
+        Iterate x = start;
+        for (std::size_t k = 0; k < x.size(); ++k) {
+          for (std::size_t st = 0; st < x[k].size(); ++st)
+            if (m.block[k][st] >= 0) x[k][st] = m.nlp->block_value(res.x.data(), m.block[k][st]);
+          project_power(x[k]);
+        }
+        Precoders pc = recover(problem, x);
+        Evaluation e = evaluate(problem, pc);
+        repair_common(problem, pc, e);
+        if (e.objective > ev.objective) {
+          best_here = std::move(pc);
+          ev = std::move(e);
+        }
+      }
+    }
+    r.trace.push_back(ev.objective);
+    if (!have || ev.objective > r.evaluation.objective) {
+      have = true;
+      r.precoders = std::move(best_here);
+      r.evaluation = std::move(ev);
+      r.message = "best start: " + s.name;
+    }
+  }
+  r.status = hit_deadline ? PrecodeStatus::kDeadline
+                          : (hit_limit ? PrecodeStatus::kMaxIterations : PrecodeStatus::kConverged);
+  return finish();
+}
+
+std::unique_ptr<Precoder> make_precoder(std::string_view method, const MethodOptions& o) {
+  if (method == "s2dc") {
+    S2dcOptions s;
+    s.max_iterations = o.max_iterations;
+    s.tolerance = o.tolerance;
+    s.deadline_ms = o.deadline_ms;
+    return std::make_unique<S2dcPrecoder>(s);
+  }
+  if (method == "mrt") return std::make_unique<MrtPrecoder>();
+  if (method == "zf") return std::make_unique<ZfPrecoder>();
+  if (method == "direct") {
+    DirectOptions d;
+    d.max_iterations = std::max(50, 20 * o.max_iterations);
+    d.deadline_ms = o.deadline_ms;
+    return std::make_unique<DirectPrecoder>(d);
+  }
+  throw std::invalid_argument("unknown method '" + std::string(method) +
+                              "' (available: s2dc, mrt, zf, direct)");
+}
+
+}  // namespace hetuav

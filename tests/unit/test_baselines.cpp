@@ -1,0 +1,71 @@
+// Baseline precoders: null-steering really nulls, the direct NLP never loses to its starts,
+// and every method reports through the same evaluator.
+#include <gtest/gtest.h>
+
+#include "hetuav/baselines.hpp"
+#include "hetuav/random.hpp"
+
+namespace {
+
+hetuav::PrecodingProblem two_eve_problem(int M, std::uint64_t seed) {
+  hetuav::ModelParams mp;
+  mp.antennas = M;
+  const hetuav::Vec2 uav(200, 200);
+  hetuav::Rng rng(seed);
+  std::vector<hetuav::GroundNode> gts, eves;
+  for (int i = 0; i < 3; ++i) {
+    const double x = rng.uniform(150, 250), y = rng.uniform(150, 250);
+    gts.push_back({{x, y}});
+  }
+  for (int e = 0; e < 2; ++e) {
+    const double x = rng.uniform(120, 280), y = rng.uniform(120, 280);
+    eves.push_back({{x, y}});
+  }
+  std::vector<hetuav::Uav> uavs{{uav, 200.0, 3, {}}};
+  auto ch = hetuav::generate_channels(mp, {uav}, gts, eves, seed, 0);
+  return hetuav::make_problem(mp, uavs, {uav}, gts, eves, std::move(ch), {{0, 1, 2}});
+}
+
+TEST(Zf, NullsEveryEveWhenAntennasAllow) {
+  for (std::uint64_t t = 0; t < 10; ++t) {
+    const auto prob = two_eve_problem(4, t);  // 2 Eves < M = 4
+    const auto r = hetuav::ZfPrecoder().precode(prob, nullptr);
+    ASSERT_EQ(r.evaluation.eve_links.size(), 2u);
+    for (const auto& link : r.evaluation.eve_links)
+      for (double sinr : link.private_sinr) EXPECT_LT(sinr, 1e-12);
+    for (int i = 0; i < 3; ++i) EXPECT_GT(r.evaluation.gts[i].private_secrecy, 0.0);
+    EXPECT_TRUE(r.evaluation.power_ok(1e-12));
+    EXPECT_NEAR(r.evaluation.uavs[0].power_w, 35.0, 1e-9);
+  }
+}
+
+TEST(Zf, FallsBackToMatchedFilterWithTooManyEves) {
+  const auto prob = two_eve_problem(2, 3);  // 2 Eves = M: no null space
+  const auto zf = hetuav::ZfPrecoder().precode(prob, nullptr);
+  const auto mrt = hetuav::MrtPrecoder().precode(prob, nullptr);
+  EXPECT_NEAR(zf.evaluation.objective, mrt.evaluation.objective, 1e-12);
+}
+
+TEST(Direct, NeverWorseThanItsStartsAndFeasible) {
+  hetuav::DirectOptions o;
+  o.max_iterations = 200;
+  hetuav::DirectPrecoder direct(o);
+  for (std::uint64_t t = 0; t < 6; ++t) {
+    const auto prob = two_eve_problem(t % 2 ? 2 : 4, 40 + t);
+    const auto r = direct.precode(prob, nullptr);
+    for (const char* m : {"mrt", "zf"}) {
+      const double f = hetuav::make_precoder(m, {})->precode(prob, nullptr).evaluation.objective;
+      EXPECT_GE(r.evaluation.objective, f - 1e-9) << m << " instance " << t;
+    }
+    EXPECT_TRUE(r.evaluation.power_ok(1e-9));
+    EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6));
+  }
+}
+
+TEST(Methods, FactoryKnowsEveryMethodAndRejectsOthers) {
+  for (const char* m : {"s2dc", "mrt", "zf", "direct"})
+    EXPECT_EQ(hetuav::make_precoder(m, {})->name(), m);
+  EXPECT_THROW(hetuav::make_precoder("sdp", {}), std::invalid_argument);
+}
+
+}  // namespace
