@@ -3,6 +3,7 @@ add_library(hetuav_api
   src/errors.cpp
   src/json_reader.cpp
   src/scenario_json.cpp
+  src/precode_json.cpp
 )
 add_library(hetuav::api ALIAS hetuav_api)
 target_include_directories(hetuav_api PUBLIC

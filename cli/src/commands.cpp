@@ -2,11 +2,15 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <sstream>
 #include <stdexcept>
 
 #include "hetuav/api/errors.hpp"
+#include "hetuav/api/json_reader.hpp"
+#include "hetuav/api/precode_json.hpp"
 #include "hetuav/api/scenario_json.hpp"
 #include "hetuav/s2dc.hpp"
 #include "hetuav/simple_policies.hpp"
@@ -24,6 +28,7 @@ struct State {
   std::uint64_t gen_seed = kDefaultScenarioSeed;
   std::string gen_out;
   bool gen_all = false;
+  std::string precode_input;  // empty or "-": stdin
 };
 State& state() {
   static State s;
@@ -64,7 +69,36 @@ int scenario_generate() {
   return 0;
 }
 
+std::string read_input(const std::string& path) {
+  std::stringstream ss;
+  if (path.empty() || path == "-") {
+    ss << std::cin.rdbuf();
+  } else {
+    std::ifstream in(path);
+    if (!in) throw std::runtime_error("cannot open " + path);
+    ss << in.rdbuf();
+  }
+  return ss.str();
+}
+
 }  // namespace
+
+int run_precode(const std::string& body, std::ostream& out) {
+  auto dump = [](const nlohmann::json& j) {
+    return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  };
+  try {
+    const api::PrecodeRequest req = api::parse_precode_request(api::parse_json(body));
+    const auto precoder = make_precoder(req.method, req.options);
+    const PrecodeReport rep =
+        precoder->precode(req.problem, req.warm_start ? &*req.warm_start : nullptr);
+    out << dump(api::precode_response(req, rep)) << "\n";
+    return 0;
+  } catch (const api::ApiError& e) {
+    out << dump(api::problem_json(e)) << "\n";
+    return 2;
+  }
+}
 
 EpisodeTotals run_episode(const EpisodeOptions& o, std::ostream& out) {
   Scenario sc = api::resolve_scenario(
@@ -128,6 +162,10 @@ void register_commands(CLI::App& app) {
       ->capture_default_str();
   ep->add_flag("!--no-table", s.episode.table, "Print only the summary");
 
+  auto* pc = app.add_subcommand(
+      "precode", "Read a /v1/precode request (JSON) and print its response (see API.md)");
+  pc->add_option("--input", s.precode_input, "Request file (default: stdin)");
+
   auto* sc = app.add_subcommand("scenario", "Scenario tools");
   sc->require_subcommand(1);
   sc->add_subcommand("list", "List the built-in scenario recipes");
@@ -140,6 +178,8 @@ void register_commands(CLI::App& app) {
 
 int run_selected(const CLI::App& app) {
   try {
+    if (app.got_subcommand("precode"))
+      return run_precode(read_input(state().precode_input), std::cout);
     if (app.got_subcommand("episode")) {
       run_episode(state().episode, std::cout);
       return 0;

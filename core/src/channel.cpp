@@ -68,13 +68,26 @@ ChannelSet generate_channels(const ModelParams& params, const std::vector<Vec2>&
                              const std::vector<GroundNode>& gts,
                              const std::vector<GroundNode>& eves, std::uint64_t seed,
                              std::uint64_t slot) {
+  return generate_channels(params, uav_positions,
+                           std::vector<double>(uav_positions.size(), params.altitude_m), gts, eves,
+                           seed, slot);
+}
+
+ChannelSet generate_channels(const ModelParams& params, const std::vector<Vec2>& uav_positions,
+                             const std::vector<double>& altitudes,
+                             const std::vector<GroundNode>& gts,
+                             const std::vector<GroundNode>& eves, std::uint64_t seed,
+                             std::uint64_t slot) {
+  if (altitudes.size() != uav_positions.size())
+    throw std::invalid_argument("generate_channels: one altitude per UAV is required");
   ChannelSet cs;
   const int K = static_cast<int>(uav_positions.size());
   cs.gt.resize(uav_positions.size());
   cs.eve.resize(uav_positions.size());
   auto link = [&](int k, const Vec2& node, NodeKind kind, int idx) {
-    const double r = (uav_positions[static_cast<std::size_t>(k)] - node).norm();
-    const double amp = std::sqrt(path_gain(params.channel, params.altitude_m, r));
+    const auto uk = static_cast<std::size_t>(k);
+    const double r = (uav_positions[uk] - node).norm();
+    const double amp = std::sqrt(path_gain(params.channel, altitudes[uk], r));
     return CVec(amp * rayleigh_fading(params.antennas, seed, slot, k, kind, idx));
   };
   for (int k = 0; k < K; ++k) {

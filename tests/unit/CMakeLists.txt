@@ -9,6 +9,7 @@ add_executable(unit_tests
   test_s2dc.cpp
   test_nlp.cpp
   test_baselines.cpp
+  test_precode_json.cpp
 )
 target_link_libraries(unit_tests PRIVATE hetuav_cli hetuav::api hetuav::core GTest::gtest_main
   hetuav_warnings)

@@ -42,8 +42,15 @@ enum class NodeKind : std::uint64_t { kGt = 1, kEve = 2 };
 CVec rayleigh_fading(int antennas, std::uint64_t seed, std::uint64_t slot, int uav, NodeKind kind,
                      int node);
 
-/// Generates every channel of a slot from positions: h = sqrt(10^(-L/10)) * g.
+/// Generates every channel of a slot from positions: h = sqrt(10^(-L/10)) * g, with every UAV
+/// at params.altitude_m and every node on the ground.
 ChannelSet generate_channels(const ModelParams& params, const std::vector<Vec2>& uav_positions,
+                             const std::vector<GroundNode>& gts,
+                             const std::vector<GroundNode>& eves, std::uint64_t seed,
+                             std::uint64_t slot);
+/// The same with an explicit height of each UAV above the nodes (altitudes[k] > 0).
+ChannelSet generate_channels(const ModelParams& params, const std::vector<Vec2>& uav_positions,
+                             const std::vector<double>& altitudes,
                              const std::vector<GroundNode>& gts,
                              const std::vector<GroundNode>& eves, std::uint64_t seed,
                              std::uint64_t slot);

@@ -25,6 +25,10 @@ struct EpisodeOptions {
   bool table = true;  ///< print the per-slot table
 };
 
+/// Answers one /v1/precode request body: writes the response (exit 0) or a problem+json body
+/// (exit 2 for a bad request) to `out`.
+int run_precode(const std::string& body, std::ostream& out);
+
 /// Plays one offline episode and prints a per-slot table and a summary to `out`.
 EpisodeTotals run_episode(const EpisodeOptions& options, std::ostream& out);
 

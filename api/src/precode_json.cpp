@@ -1,0 +1,319 @@
+#include "hetuav/api/precode_json.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "hetuav/api/json_reader.hpp"
+#include "hetuav/association.hpp"
+
+namespace hetuav::api {
+namespace {
+
+constexpr double kBig = std::numeric_limits<double>::max();
+
+struct Position {
+  Vec2 xy;
+  double z;
+};
+
+Position read_position(const json& j, const std::string& ptr, const RequestLimits& L) {
+  read_array(j, ptr, 3, 3);
+  const Range xy{-L.max_coordinate_m, L.max_coordinate_m};
+  const double x = read_number(j[0], child_pointer(ptr, 0), xy);
+  const double y = read_number(j[1], child_pointer(ptr, 1), xy);
+  const double z = read_number(j[2], child_pointer(ptr, 2), {0.0, L.max_altitude_m});
+  return {{x, y}, z};
+}
+
+std::complex<double> read_complex(const json& j, const std::string& ptr, const RequestLimits& L) {
+  read_array(j, ptr, 2, 2);
+  const Range r{-L.max_channel_abs, L.max_channel_abs};
+  return {read_number(j[0], child_pointer(ptr, 0), r), read_number(j[1], child_pointer(ptr, 1), r)};
+}
+
+CVec read_vector(const json& j, const std::string& ptr, int M, const RequestLimits& L) {
+  if (!j.is_array())
+    throw ApiError(ErrorCode::kInvalidType, ptr, ptr + " must be an array of [re, im] pairs");
+  if (static_cast<int>(j.size()) != M)
+    throw ApiError(ErrorCode::kInvalidDimension, ptr,
+                   ptr + " has " + std::to_string(j.size()) +
+                       " entries, expected antennas = " + std::to_string(M));
+  CVec v(M);
+  for (int m = 0; m < M; ++m)
+    v[m] = read_complex(j[static_cast<std::size_t>(m)],
+                        child_pointer(ptr, static_cast<std::size_t>(m)), L);
+  return v;
+}
+
+// channels.gt[k][i] for every UAV-node pair.
+std::vector<std::vector<CVec>> read_channel_list(const json& j, const std::string& ptr, int K,
+                                                 int nodes, int M, const RequestLimits& L,
+                                                 const char* what) {
+  if (!j.is_array())
+    throw ApiError(ErrorCode::kInvalidType, ptr, ptr + " must be an array (one list per UAV)");
+  if (static_cast<int>(j.size()) != K)
+    throw ApiError(ErrorCode::kInvalidDimension, ptr,
+                   ptr + " has " + std::to_string(j.size()) + " entries, expected one per UAV (" +
+                       std::to_string(K) + ")");
+  std::vector<std::vector<CVec>> out(static_cast<std::size_t>(K));
+  for (int k = 0; k < K; ++k) {
+    const std::string pk = child_pointer(ptr, static_cast<std::size_t>(k));
+    const json& row = j[static_cast<std::size_t>(k)];
+    if (!row.is_array()) throw ApiError(ErrorCode::kInvalidType, pk, pk + " must be an array");
+    if (static_cast<int>(row.size()) != nodes)
+      throw ApiError(ErrorCode::kInvalidDimension, pk,
+                     pk + " has " + std::to_string(row.size()) + " entries, expected one per " +
+                         what + " (" + std::to_string(nodes) + ")");
+    for (int x = 0; x < nodes; ++x)
+      out[static_cast<std::size_t>(k)].push_back(read_vector(
+          row[static_cast<std::size_t>(x)], child_pointer(pk, static_cast<std::size_t>(x)), M, L));
+  }
+  return out;
+}
+
+std::vector<Position> read_nodes(const ObjectReader& r, std::string_view key, int max,
+                                 const RequestLimits& L) {
+  std::vector<Position> out;
+  const json* arr = r.optional(key);
+  if (!arr) return out;
+  const std::string ptr = r.at(key);
+  read_array(*arr, ptr, 0, static_cast<std::size_t>(max), true);
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    ObjectReader n((*arr)[i], child_pointer(ptr, i));
+    n.allow_only({"position_m"});
+    out.push_back(read_position(n.required("position_m"), n.at("position_m"), L));
+  }
+  return out;
+}
+
+json complex_json(std::complex<double> c) { return json::array({c.real(), c.imag()}); }
+json vector_json(const CVec& v) {
+  json a = json::array();
+  for (Eigen::Index m = 0; m < v.size(); ++m) a.push_back(complex_json(v[m]));
+  return a;
+}
+
+}  // namespace
+
+PrecodeRequest parse_precode_request(const json& j, const RequestLimits& L) {
+  ObjectReader r(j, "");
+  r.allow_only({"antennas", "max_power_w", "noise_psd_dbm_hz", "bandwidth_hz", "noise_dbm", "uavs",
+                "gts", "eves", "channels", "channel_seed", "assignment", "warm_start", "options"});
+  PrecodeRequest req;
+  ModelParams mp;
+  mp.antennas = static_cast<int>(r.opt_integer("antennas", 1, L.max_antennas).value_or(2));
+  const int M = mp.antennas;
+  mp.max_power_w = r.number_or("max_power_w", mp.max_power_w, {0.0, L.max_power_w, true, false});
+  const bool psd = r.has("noise_psd_dbm_hz") || r.has("bandwidth_hz");
+  double noise_w;
+  if (r.has("noise_dbm")) {
+    if (psd)
+      throw ApiError(ErrorCode::kInvalidValue, "/noise_dbm",
+                     "give either noise_dbm or noise_psd_dbm_hz + bandwidth_hz, not both");
+    noise_w = std::pow(10.0, (r.number("noise_dbm", {-300.0, 100.0}) - 30.0) / 10.0);
+  } else {
+    mp.channel.noise_psd_dbm_hz =
+        r.number_or("noise_psd_dbm_hz", mp.channel.noise_psd_dbm_hz, {-250.0, 0.0, true, true});
+    mp.channel.bandwidth_hz =
+        r.number_or("bandwidth_hz", mp.channel.bandwidth_hz, {0.0, 1e12, true, false});
+    noise_w = mp.channel.noise_w();
+  }
+
+  // Entities.
+  const json& uavs =
+      read_array(r.required("uavs"), r.at("uavs"), 1, static_cast<std::size_t>(L.max_uavs), true);
+  std::vector<Uav> uav_list;
+  std::vector<Vec2> positions;
+  std::vector<double> altitudes;
+  for (std::size_t k = 0; k < uavs.size(); ++k) {
+    ObjectReader u(uavs[k], child_pointer(r.at("uavs"), k));
+    u.allow_only({"position_m", "coverage_m", "capacity", "max_power_w"});
+    const Position p = read_position(u.required("position_m"), u.at("position_m"), L);
+    Uav uav;
+    uav.position = p.xy;
+    uav.coverage_m = u.number("coverage_m", {0.0, 2 * L.max_coordinate_m});
+    uav.capacity = static_cast<int>(u.integer("capacity", 0, L.max_gts));
+    uav.max_power_w = u.opt_number("max_power_w", {0.0, L.max_power_w, true, false});
+    uav_list.push_back(uav);
+    positions.push_back(p.xy);
+    altitudes.push_back(p.z);
+  }
+  const std::vector<Position> gt_pos = read_nodes(r, "gts", L.max_gts, L);
+  const std::vector<Position> eve_pos = read_nodes(r, "eves", L.max_eves, L);
+  const int K = static_cast<int>(uav_list.size());
+  const int N = static_cast<int>(gt_pos.size()), E = static_cast<int>(eve_pos.size());
+  std::vector<GroundNode> gts, eves;
+  for (const auto& g : gt_pos) gts.push_back({g.xy});
+  for (const auto& e : eve_pos) eves.push_back({e.xy});
+
+  // Channels: given, or generated from positions (UAV height above each node's plane).
+  ChannelSet ch;
+  if (const json* c = r.optional("channels")) {
+    ObjectReader cr(*c, r.at("channels"));
+    cr.allow_only({"gt", "eve"});
+    ch.gt = read_channel_list(cr.required("gt"), cr.at("gt"), K, N, M, L, "GT");
+    ch.eve = E > 0 || cr.has("eve")
+                 ? read_channel_list(cr.required("eve"), cr.at("eve"), K, E, M, L, "Eve")
+                 : std::vector<std::vector<CVec>>(static_cast<std::size_t>(K));
+    req.channels_given = true;
+    if (r.has("channel_seed"))
+      throw ApiError(ErrorCode::kInvalidValue, "/channel_seed",
+                     "channel_seed only applies when channels are omitted");
+  } else {
+    const auto seed =
+        static_cast<std::uint64_t>(r.opt_integer("channel_seed", 0, (1LL << 53)).value_or(0));
+    for (int k = 0; k < K; ++k) {
+      for (const auto& g : gt_pos)
+        if (g.z >= altitudes[static_cast<std::size_t>(k)])
+          throw ApiError(ErrorCode::kOutOfRange, "/uavs/" + std::to_string(k) + "/position_m/2",
+                         "to generate channels every UAV must fly above every GT and Eve");
+      for (const auto& e : eve_pos)
+        if (e.z >= altitudes[static_cast<std::size_t>(k)])
+          throw ApiError(ErrorCode::kOutOfRange, "/uavs/" + std::to_string(k) + "/position_m/2",
+                         "to generate channels every UAV must fly above every GT and Eve");
+    }
+    // Node heights are folded into the UAV height when all nodes share one plane (the model
+    // puts them on the ground); otherwise the mean node height is used.
+    double zbar = 0.0;
+    for (const auto& g : gt_pos) zbar += g.z;
+    for (const auto& e : eve_pos) zbar += e.z;
+    if (N + E > 0) zbar /= (N + E);
+    std::vector<double> heights;
+    for (double a : altitudes) heights.push_back(a - zbar);
+    ch = generate_channels(mp, positions, heights, gts, eves, seed, 0);
+  }
+
+  // Coverage, association.
+  std::vector<double> radii;
+  std::vector<int> caps;
+  for (const auto& u : uav_list) {
+    radii.push_back(u.coverage_m);
+    caps.push_back(u.capacity);
+  }
+  const Coverage gcov = coverage(positions, radii, gts);
+  std::vector<std::vector<int>> served;
+  if (const json* a = r.optional("assignment")) {
+    const std::string ptr = r.at("assignment");
+    read_array(*a, ptr, static_cast<std::size_t>(K), static_cast<std::size_t>(K));
+    for (int k = 0; k < K; ++k) {
+      const std::string pk = child_pointer(ptr, static_cast<std::size_t>(k));
+      const json& row =
+          read_array((*a)[static_cast<std::size_t>(k)], pk, 0, static_cast<std::size_t>(L.max_gts));
+      std::vector<int> list;
+      for (std::size_t x = 0; x < row.size(); ++x)
+        list.push_back(
+            static_cast<int>(read_integer(row[x], child_pointer(pk, x), 0, N > 0 ? N - 1 : -1)));
+      served.push_back(std::move(list));
+    }
+    if (const auto v = check_assignment(served, gcov, caps)) {
+      std::string at = ptr;
+      if (v->uav >= 0) at = child_pointer(at, static_cast<std::size_t>(v->uav));
+      if (v->slot >= 0) at = child_pointer(at, static_cast<std::size_t>(v->slot));
+      throw ApiError(ErrorCode::kInvalidAssignment, at, v->message);
+    }
+    for (auto& s : served) std::sort(s.begin(), s.end());
+  } else {
+    served = greedy_association(gcov, caps, ch).served;
+  }
+  req.problem = make_problem(mp, uav_list, positions, gts, eves, std::move(ch), std::move(served));
+  req.problem.noise_w = noise_w;
+
+  // Options.
+  if (const json* o = r.optional("options")) {
+    ObjectReader orr(*o, r.at("options"));
+    orr.allow_only({"method", "max_iterations", "tolerance", "deadline_ms"});
+    if (auto m = orr.opt_string("method")) {
+      if (*m != "s2dc" && *m != "mrt" && *m != "zf" && *m != "direct")
+        throw ApiError(ErrorCode::kInvalidValue, orr.at("method"),
+                       "unknown method '" + *m + "' (available: s2dc, mrt, zf, direct)");
+      req.method = *m;
+    }
+    req.options.max_iterations =
+        static_cast<int>(orr.opt_integer("max_iterations", 1, L.max_iterations).value_or(30));
+    req.options.tolerance = orr.number_or("tolerance", 1e-4, {0.0, 1.0, true, true});
+    req.options.deadline_ms = orr.opt_number("deadline_ms", {0.0, L.max_deadline_ms, true, false});
+  }
+  // Warm start: the shapes of the response's uavs, against the assignment in force.
+  if (const json* w = r.optional("warm_start")) {
+    ObjectReader wr(*w, r.at("warm_start"));
+    wr.allow_only({"uavs"});
+    req.warm_start = parse_precoders(wr.required("uavs"), wr.at("uavs"), req.problem, L);
+  }
+  return req;
+}
+
+Precoders parse_precoders(const json& j, const std::string& ptr, const PrecodingProblem& problem,
+                          const RequestLimits& L) {
+  const int K = problem.uavs(), M = problem.antennas;
+  read_array(j, ptr, static_cast<std::size_t>(K), static_cast<std::size_t>(K));
+  Precoders out(static_cast<std::size_t>(K));
+  for (int k = 0; k < K; ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    ObjectReader u(j[uk], child_pointer(ptr, uk));
+    u.allow_only({"common", "private", "served_gts", "eves", "power_w", "common_secrecy_bps_hz"});
+    out[uk].common = read_vector(u.required("common"), u.at("common"), M, L);
+    const std::size_t n = problem.served[uk].size();
+    const json& priv = u.required("private");
+    if (!priv.is_array())
+      throw ApiError(ErrorCode::kInvalidType, u.at("private"),
+                     u.at("private") + " must be an array");
+    if (priv.size() != n)
+      throw ApiError(ErrorCode::kInvalidDimension, u.at("private"),
+                     u.at("private") + " has " + std::to_string(priv.size()) +
+                         " streams, expected one per served GT (" + std::to_string(n) + ")");
+    for (std::size_t s = 0; s < n; ++s)
+      out[uk].priv.push_back(read_vector(priv[s], child_pointer(u.at("private"), s), M, L));
+  }
+  return out;
+}
+
+json precode_response(const PrecodeRequest& req, const PrecodeReport& rep) {
+  const PrecodingProblem& p = req.problem;
+  const Evaluation& ev = rep.evaluation;
+  json out;
+  out["status"] = std::string(to_string(rep.status));
+  out["method"] = rep.method;
+  out["message"] = rep.message;
+  out["objective_bps_hz"] = ev.objective;
+  out["uavs"] = json::array();
+  for (int k = 0; k < p.uavs(); ++k) {
+    const auto uk = static_cast<std::size_t>(k);
+    json u;
+    u["served_gts"] = p.served[uk];
+    u["eves"] = p.eves_of(k);
+    u["power_w"] = ev.uavs[uk].power_w;
+    u["common"] = vector_json(rep.precoders[uk].common);
+    u["private"] = json::array();
+    for (const auto& v : rep.precoders[uk].priv) u["private"].push_back(vector_json(v));
+    u["common_secrecy_bps_hz"] = ev.uavs[uk].common_secrecy;
+    out["uavs"].push_back(u);
+  }
+  out["gts"] = json::array();
+  for (const auto& g : ev.gts) {
+    json jg;
+    jg["uav"] = g.uav >= 0 ? json(g.uav) : json(nullptr);
+    jg["common_rate_bps_hz"] = g.common_rate;
+    jg["private_rate_bps_hz"] = g.private_rate;
+    jg["secrecy_rate_bps_hz"] = g.secrecy;
+    out["gts"].push_back(jg);
+  }
+  out["solver"] = {{"iterations", rep.iterations},
+                   {"rank_one_residual", rep.rank_one_residual},
+                   {"solve_ms", rep.solve_ms},
+                   {"trace", rep.trace}};
+  out["channels_generated"] = !req.channels_given;
+  return out;
+}
+
+json problem_json(const ApiError& e) {
+  const ErrorInfo& info = error_info(e.code());
+  json j = {{"type", error_type_uri(e.code())},
+            {"title", std::string(info.title)},
+            {"status", info.status},
+            {"code", std::string(info.code)},
+            {"detail", e.what()}};
+  if (!e.pointer().empty()) j["pointer"] = e.pointer();
+  return j;
+}
+
+}  // namespace hetuav::api

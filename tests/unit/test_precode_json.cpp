@@ -1,0 +1,205 @@
+// The /v1/precode JSON mapping: a valid request round-trips through the solver and every bad
+// input gets its own error code and JSON pointer.
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "hetuav/api/json_reader.hpp"
+#include "hetuav/api/precode_json.hpp"
+#include "hetuav/cli/commands.hpp"
+
+namespace {
+
+using hetuav::api::ApiError;
+using hetuav::api::ErrorCode;
+using nlohmann::json;
+
+// The example request of API.md.
+json example() {
+  return json::parse(R"({
+    "antennas": 2, "max_power_w": 35.0, "noise_psd_dbm_hz": -170.0, "bandwidth_hz": 1.0e6,
+    "uavs": [{"position_m": [175, 175, 100], "coverage_m": 50, "capacity": 5}],
+    "gts":  [{"position_m": [160, 170, 0]}],
+    "eves": [{"position_m": [300, 20, 0]}],
+    "channels": {"gt": [[[[1e-5, 2e-6], [3e-6, -1e-6]]]], "eve": [[[[1e-7, 0], [0, 1e-7]]]]},
+    "assignment": [[0]],
+    "warm_start": {"uavs": [{"common": [[0, 0], [0, 0]], "private": [[[1, 0], [0, 0]]]}]},
+    "options": {"method": "s2dc", "max_iterations": 30, "tolerance": 1e-4, "deadline_ms": 2000}
+  })");
+}
+
+// Two UAVs, three GTs, channels generated from positions.
+json generated() {
+  return json::parse(R"({
+    "uavs": [{"position_m": [100, 100, 100], "coverage_m": 60, "capacity": 2},
+             {"position_m": [160, 100, 100], "coverage_m": 60, "capacity": 1}],
+    "gts":  [{"position_m": [110, 100, 0]}, {"position_m": [90, 120, 0]}, {"position_m": [170, 90, 0]}],
+    "eves": [{"position_m": [130, 100, 0]}],
+    "channel_seed": 4,
+    "options": {"method": "mrt"}
+  })");
+}
+
+TEST(PrecodeJson, ExampleRequestParses) {
+  const auto req = hetuav::api::parse_precode_request(example());
+  EXPECT_EQ(req.problem.antennas, 2);
+  EXPECT_NEAR(req.problem.noise_w, 1e-14, 1e-26);
+  EXPECT_EQ(req.problem.served, std::vector<std::vector<int>>{{0}});
+  EXPECT_TRUE(req.channels_given);
+  ASSERT_TRUE(req.warm_start);
+  EXPECT_EQ((*req.warm_start)[0].priv[0][0], std::complex<double>(1, 0));
+  EXPECT_EQ(req.problem.eves_of(0), std::vector<int>{});  // Eve 290 m away: outside 50 m
+  EXPECT_EQ(req.options.deadline_ms, 2000.0);
+}
+
+TEST(PrecodeJson, GeneratedChannelsAndGreedyAssignment) {
+  const auto req = hetuav::api::parse_precode_request(generated());
+  EXPECT_FALSE(req.channels_given);
+  EXPECT_EQ(req.problem.served_count(), 3);
+  EXPECT_EQ(req.problem.eves_of(0), std::vector<int>{0});
+  EXPECT_EQ(req.problem.eves_of(1), std::vector<int>{0});
+  // Channels are keyed by the seed: the same request gives the same channels.
+  const auto again = hetuav::api::parse_precode_request(generated());
+  EXPECT_EQ(req.problem.channels.gt[1][2], again.problem.channels.gt[1][2]);
+}
+
+TEST(PrecodeJson, CliAnswersWithTheResponseShape) {
+  std::ostringstream out;
+  ASSERT_EQ(hetuav::cli::run_precode(generated().dump(), out), 0);
+  const json r = json::parse(out.str());
+  EXPECT_EQ(r["status"], "converged");
+  EXPECT_EQ(r["method"], "mrt");
+  ASSERT_EQ(r["uavs"].size(), 2u);
+  EXPECT_EQ(r["uavs"][0]["private"].size(), r["uavs"][0]["served_gts"].size());
+  EXPECT_EQ(r["gts"].size(), 3u);
+  EXPECT_TRUE(r["objective_bps_hz"].is_number());
+  EXPECT_LE(r["uavs"][0]["power_w"].get<double>(), 35.0 + 1e-9);
+  // The returned precoders evaluate to the returned objective (same evaluator).
+  const auto req = hetuav::api::parse_precode_request(generated());
+  const auto pc = hetuav::api::parse_precoders(r["uavs"], "/uavs", req.problem, {});
+  EXPECT_NEAR(hetuav::evaluate(req.problem, pc).objective, r["objective_bps_hz"].get<double>(),
+              1e-9);
+}
+
+struct BadCase {
+  const char* name;
+  std::function<void(json&)> mutate;
+  ErrorCode code;
+  const char* pointer;
+};
+
+TEST(PrecodeJson, EveryBadInputHasItsCodeAndPointer) {
+  const std::vector<BadCase> cases = {
+      {"channel vector too short",
+       [](json& j) {
+         j["channels"]["gt"][0][0] = json::array({{1e-5, 0}});
+       },
+       ErrorCode::kInvalidDimension, "/channels/gt/0/0"},
+      {"channel list per UAV missing", [](json& j) { j["channels"]["gt"] = json::array(); },
+       ErrorCode::kInvalidDimension, "/channels/gt"},
+      {"complex not a pair", [](json& j) { j["channels"]["eve"][0][0][1] = json::array({1.0}); },
+       ErrorCode::kInvalidDimension, "/channels/eve/0/0/1"},
+      {"channel entry not a number", [](json& j) { j["channels"]["gt"][0][0][0][0] = "x"; },
+       ErrorCode::kInvalidType, "/channels/gt/0/0/0/0"},
+      {"antennas out of range", [](json& j) { j["antennas"] = 65; }, ErrorCode::kOutOfRange,
+       "/antennas"},
+      {"antennas fractional", [](json& j) { j["antennas"] = 2.5; }, ErrorCode::kInvalidType,
+       "/antennas"},
+      {"power not positive", [](json& j) { j["max_power_w"] = 0; }, ErrorCode::kOutOfRange,
+       "/max_power_w"},
+      {"per-UAV power negative", [](json& j) { j["uavs"][0]["max_power_w"] = -1; },
+       ErrorCode::kOutOfRange, "/uavs/0/max_power_w"},
+      {"capacity negative", [](json& j) { j["uavs"][0]["capacity"] = -1; }, ErrorCode::kOutOfRange,
+       "/uavs/0/capacity"},
+      {"position outside the box", [](json& j) { j["gts"][0]["position_m"][0] = 1e9; },
+       ErrorCode::kOutOfRange, "/gts/0/position_m/0"},
+      {"position with two entries",
+       [](json& j) {
+         j["eves"][0]["position_m"] = {1, 2};
+       },
+       ErrorCode::kInvalidDimension, "/eves/0/position_m"},
+      {"unknown top-level field", [](json& j) { j["chanels"] = 1; }, ErrorCode::kUnknownField,
+       "/chanels"},
+      {"unknown UAV field", [](json& j) { j["uavs"][0]["coverage"] = 1; }, ErrorCode::kUnknownField,
+       "/uavs/0/coverage"},
+      {"missing uavs", [](json& j) { j.erase("uavs"); }, ErrorCode::kMissingField, "/uavs"},
+      {"no UAV", [](json& j) { j["uavs"] = json::array(); }, ErrorCode::kInvalidDimension, "/uavs"},
+      {"too many UAVs",
+       [](json& j) {
+         j["uavs"] = json::array();
+         for (int k = 0; k < 65; ++k)
+           j["uavs"].push_back(j["uavs"].size() ? j["uavs"][0] : json::object());
+       },
+       ErrorCode::kTooMany, "/uavs"},
+      {"assignment outside coverage",
+       [](json& j) {
+         j["gts"][0]["position_m"] = {300, 300, 0};
+       },
+       ErrorCode::kInvalidAssignment, "/assignment/0/0"},
+      {"assignment over capacity", [](json& j) { j["uavs"][0]["capacity"] = 0; },
+       ErrorCode::kInvalidAssignment, "/assignment/0"},
+      {"assignment index out of range", [](json& j) { j["assignment"][0][0] = 3; },
+       ErrorCode::kOutOfRange, "/assignment/0/0"},
+      {"assignment wrong length", [](json& j) { j["assignment"] = json::array(); },
+       ErrorCode::kInvalidDimension, "/assignment"},
+      {"both noise forms", [](json& j) { j["noise_dbm"] = -110; }, ErrorCode::kInvalidValue,
+       "/noise_dbm"},
+      {"unknown method", [](json& j) { j["options"]["method"] = "sdp"; }, ErrorCode::kInvalidValue,
+       "/options/method"},
+      {"tolerance out of range", [](json& j) { j["options"]["tolerance"] = 0; },
+       ErrorCode::kOutOfRange, "/options/tolerance"},
+      {"deadline not positive", [](json& j) { j["options"]["deadline_ms"] = -5; },
+       ErrorCode::kOutOfRange, "/options/deadline_ms"},
+      {"iterations zero", [](json& j) { j["options"]["max_iterations"] = 0; },
+       ErrorCode::kOutOfRange, "/options/max_iterations"},
+      {"warm start stream count",
+       [](json& j) { j["warm_start"]["uavs"][0]["private"] = json::array(); },
+       ErrorCode::kInvalidDimension, "/warm_start/uavs/0/private"},
+      {"warm start antennas",
+       [](json& j) {
+         j["warm_start"]["uavs"][0]["common"] = json::array({{0, 0}});
+       },
+       ErrorCode::kInvalidDimension, "/warm_start/uavs/0/common"},
+      {"channel_seed with channels", [](json& j) { j["channel_seed"] = 3; },
+       ErrorCode::kInvalidValue, "/channel_seed"},
+      {"body not an object", [](json& j) { j = json::array(); }, ErrorCode::kInvalidType, ""},
+  };
+  for (const auto& c : cases) {
+    json j = example();
+    c.mutate(j);
+    try {
+      hetuav::api::parse_precode_request(j);
+      ADD_FAILURE() << c.name << ": accepted";
+    } catch (const ApiError& e) {
+      EXPECT_EQ(hetuav::api::error_info(e.code()).code, hetuav::api::error_info(c.code).code)
+          << c.name << ": " << e.what();
+      EXPECT_EQ(e.pointer(), c.pointer) << c.name << ": " << e.what();
+      EXPECT_EQ(e.status(), 400) << c.name;
+    }
+  }
+}
+
+TEST(PrecodeJson, UavBelowNodesCannotGenerateChannels) {
+  json j = generated();
+  j["uavs"][1]["position_m"][2] = 0;
+  try {
+    hetuav::api::parse_precode_request(j);
+    FAIL();
+  } catch (const ApiError& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kOutOfRange);
+    EXPECT_EQ(e.pointer(), "/uavs/1/position_m/2");
+  }
+}
+
+TEST(PrecodeJson, ProblemBodyIsRfc9457) {
+  std::ostringstream out;
+  EXPECT_EQ(hetuav::cli::run_precode("{not json", out), 2);
+  const json p = json::parse(out.str());
+  EXPECT_EQ(p["status"], 400);
+  EXPECT_EQ(p["code"], "invalid_json");
+  EXPECT_EQ(p["type"], "https://hetuav.dev/errors/invalid-json");
+  EXPECT_TRUE(p["title"].is_string());
+  EXPECT_TRUE(p["detail"].is_string());
+}
+
+}  // namespace
