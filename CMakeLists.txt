@@ -12,6 +12,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 
 option(HETUAV_BUILD_TESTS "Build the tests" ON)
 option(HETUAV_WERROR "Treat warnings as errors" OFF)
+option(HETUAV_BUILD_BENCH "Build the benchmarks (bench/)" OFF)
 
 # Warnings live on an interface target that every project target links (never global flags).
 add_library(hetuav_warnings INTERFACE)
@@ -31,6 +32,9 @@ set(HETUAV_SCENARIOS_DIR ${PROJECT_SOURCE_DIR}/scenarios)
 add_subdirectory(core)
 add_subdirectory(api)
 add_subdirectory(cli)
+if(HETUAV_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
 
 if(HETUAV_BUILD_TESTS)
   enable_testing()

@@ -107,6 +107,35 @@ DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const
 
 }  // namespace
 
+namespace detail {
+
+RefineResult refine_direct(const PrecodingProblem& problem, const PrecodingProblem& np,
+                           Precoders& pc, Evaluation& ev, const nlp::SolverOptions& so) {
+  Iterate start = iterate_from(problem, pc, 1);
+  const Evaluation nev = evaluate_gains(np, gains_of_iterate(np, start));
+  DirectModel m = build_direct(np, start, nev);
+  const nlp::SolveResult res = nlp::solve(*m.nlp, so);
+  RefineResult rr{res.status, res.iterations, false};
+  if (res.x.empty()) return rr;
+  Iterate x = start;
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    for (std::size_t st = 0; st < x[k].size(); ++st)
+      if (m.block[k][st] >= 0) x[k][st] = m.nlp->block_value(res.x.data(), m.block[k][st]);
+    project_power(x[k]);
+  }
+  Precoders cand = recover(problem, x);
+  Evaluation e = evaluate(problem, cand);
+  repair_common(problem, cand, e);
+  if (e.objective > ev.objective) {
+    pc = std::move(cand);
+    ev = std::move(e);
+    rr.improved = true;
+  }
+  return rr;
+}
+
+}  // namespace detail
+
 void DirectOptions::validate() const {
   if (max_iterations < 1) throw std::invalid_argument("direct max_iterations must be >= 1");
   if (!(tolerance > 0.0 && tolerance < 1.0))
@@ -150,33 +179,16 @@ PrecodeReport DirectPrecoder::precode(const PrecodingProblem& problem,
     Evaluation ev = evaluate(problem, best_here);
     repair_common(problem, best_here, ev);
     if (!hit_deadline) {
-      Iterate start = iterate_from(problem, best_here, 1);
-      const Evaluation nev = evaluate_gains(np, gains_of_iterate(np, start));
-      DirectModel m = build_direct(np, start, nev);
       nlp::SolverOptions so;
       so.tol = options_.tolerance;
+      so.acceptable_tol = std::max(options_.tolerance, 1e-5);
       so.max_iter = options_.max_iterations;
       so.deadline = deadline;
       so.warm_start = false;
-      const nlp::SolveResult res = nlp::solve(*m.nlp, so);
-      r.iterations += res.iterations;
-      hit_deadline = res.status == nlp::SolveStatus::kTimeLimit;
-      hit_limit = hit_limit || res.status == nlp::SolveStatus::kIterationLimit;
-      if (!res.x.empty()) {
-        Iterate x = start;
-        for (std::size_t k = 0; k < x.size(); ++k) {
-          for (std::size_t st = 0; st < x[k].size(); ++st)
-            if (m.block[k][st] >= 0) x[k][st] = m.nlp->block_value(res.x.data(), m.block[k][st]);
-          project_power(x[k]);
-        }
-        Precoders pc = recover(problem, x);
-        Evaluation e = evaluate(problem, pc);
-        repair_common(problem, pc, e);
-        if (e.objective > ev.objective) {
-          best_here = std::move(pc);
-          ev = std::move(e);
-        }
-      }
+      const RefineResult rr = refine_direct(problem, np, best_here, ev, so);
+      r.iterations += rr.iterations;
+      hit_deadline = rr.status == nlp::SolveStatus::kTimeLimit;
+      hit_limit = hit_limit || rr.status == nlp::SolveStatus::kIterationLimit;
     }
     r.trace.push_back(ev.objective);
     if (!have || ev.objective > r.evaluation.objective) {

@@ -164,6 +164,8 @@ std::vector<Start> standard_starts(const PrecodingProblem& problem, const Precod
   if (slnr) {
     starts.push_back({"slnr", slnr_beams(problem)});
     starts.push_back({"zf", ZfPrecoder::beams(problem)});
+    if (mrt_common_fraction > 0.0)
+      starts.push_back({"zf_common", ZfPrecoder::beams(problem, nullptr, mrt_common_fraction)});
   }
   if (mrt) {
     starts.push_back({"mrt", MrtPrecoder::beams(problem, 0.0)});

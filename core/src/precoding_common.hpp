@@ -41,9 +41,9 @@ struct Start {
   std::string name;
   Precoders precoders;
 };
-/// SLNR and null-steering beams with the common stream off, matched filter without and with a common stream
-/// (share `mrt_common_fraction`, skipped when 0), and the caller's warm start (first, scaled
-/// into the budget) when it carries power.
+/// SLNR and null-steering beams with the common stream off, matched filter without and with a
+/// common stream (share `mrt_common_fraction`, skipped when 0), and the caller's warm start (first,
+/// scaled into the budget) when it carries power.
 std::vector<Start> standard_starts(const PrecodingProblem& problem, const Precoders* warm,
                                    bool slnr, bool mrt, double mrt_common_fraction);
 
@@ -74,6 +74,16 @@ struct RsmaTerms {
   Affine eve_U(int k, int e) const;
   Affine eve_Y(int k, int e, int j) const { return eve_U(k, e).without(k, j + 1); }
 };
+
+/// Local refinement by the exact direct NLP over rank-one vectors, started at `pc`; replaces
+/// (pc, ev) when it finds a higher F (implemented in direct.cpp).
+struct RefineResult {
+  nlp::SolveStatus status;
+  int iterations;
+  bool improved;
+};
+RefineResult refine_direct(const PrecodingProblem& problem, const PrecodingProblem& np,
+                           Precoders& pc, Evaluation& ev, const nlp::SolverOptions& so);
 
 /// Assembles a QuadLogNlp over stream factors: block map, scalar variables, rows.
 class NlpBuilder {

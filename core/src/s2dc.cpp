@@ -190,6 +190,7 @@ struct StartOutcome {
   Precoders best;                 // the best rank-one recovery along the way
   Evaluation best_ev;
   double best_residual = 0.0;
+  double mu = 0.0;  // penalty weight reached
   bool converged = false;
   bool hit_deadline = false;
   int iterations = 0;
@@ -201,7 +202,7 @@ void sanitise_common(const PrecodingProblem& np, Iterate& it, Evaluation& ev) {
   for (std::size_t k = 0; k < it.size(); ++k) {
     if (np.served[k].empty()) continue;
     const bool off = it[k][0].squaredNorm() <= 1e-10 ||
-                     ev.uavs[k].min_gt_common_rate - ev.uavs[k].max_eve_common_rate <= 0.0;
+                     ev.uavs[k].min_gt_common_rate - ev.uavs[k].max_eve_common_rate < 0.0;
     if (off && it[k][0].squaredNorm() > 0.0) {
       it[k][0].setZero();
       changed = true;
@@ -212,7 +213,7 @@ void sanitise_common(const PrecodingProblem& np, Iterate& it, Evaluation& ev) {
 
 StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& np, Iterate it,
                        const S2dcOptions& o, std::optional<Clock::time_point> deadline,
-                       std::string name) {
+                       std::string name, int max_iterations, double mu0) {
   StartOutcome out;
   out.trace.start = std::move(name);
   // Rank-one recovery of an accepted iterate: the precoders one would transmit.
@@ -231,8 +232,18 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
   sanitise_common(np, it, ev);
   out.trace.objective.push_back(ev.objective);
   record(it);
-  double mu = o.penalty_initial;
-  for (int l = 0; l < o.max_iterations; ++l) {
+  double mu = mu0;
+  // Escape step: where a clipped private term ([x]+ at 0) is locally flat, the tight minorant
+  // cannot see an improvement. When the tight steps stall, one step uses the unclipped rates
+  // (a looser minorant); it is kept only if the true penalised objective does not decrease.
+  bool escape = false;
+  auto any_clipped = [&]() {
+    for (std::size_t k = 0; k < it.size(); ++k)
+      for (std::size_t j = 0; j < np.served[k].size(); ++j)
+        if (ev.gts[static_cast<std::size_t>(np.served[k][j])].private_secrecy <= 0.0) return true;
+    return false;
+  };
+  for (int l = 0; l < max_iterations; ++l) {
     if (deadline && Clock::now() >= *deadline) {
       out.hit_deadline = true;
       out.trace.stop_reason = "deadline";
@@ -249,7 +260,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
         // A clipped private term contributes its tight minorant 0, except when F is already 0:
         // then the unclipped rate (a looser minorant) lets the step climb out of the flat
         // region, and the true objective cannot fall below 0.
-        on.push_back(ev.objective <= 0.0 ||
+        on.push_back(escape || ev.objective <= 0.0 ||
                      ev.gts[static_cast<std::size_t>(np.served[k][j])].private_rate - eve_max >=
                          0.0);
       }
@@ -262,6 +273,9 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     so.acceptable_tol = std::max(o.ipopt_tolerance, 1e-6);
     so.max_iter = o.ipopt_max_iterations;
     so.deadline = deadline;
+    std::vector<double> x0(static_cast<std::size_t>(sg.nlp->n()));
+    sg.nlp->start(x0.data());
+    const double surrogate_start = sg.nlp->f(x0.data());
     const nlp::SolveResult res = nlp::solve(*sg.nlp, so);
     out.trace.ipopt_iterations += res.iterations;
     out.trace.step_ipopt_iterations.push_back(res.iterations);
@@ -293,10 +307,16 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     if (!(after >= before - slack) || next_ev.common_violation > 1e-7) {
       ++out.trace.rejected_steps;
       out.trace.penalised_after.push_back(after);
+      if (!escape && any_clipped()) {
+        escape = true;  // retry this step with the unclipped minorant
+        continue;
+      }
       out.trace.stop_reason = "step did not improve the penalised objective";
       out.converged = true;
       break;
     }
+    const bool was_escape = escape;
+    escape = false;
     out.trace.penalised_after.push_back(after);
     double best_after = after;
     if (o.extrapolate) {
@@ -318,7 +338,11 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
         next_ev = std::move(cev);
       }
     }
-    const double gain = best_after - before;
+    // Progress: of the true penalised objective, and of the surrogate (which can climb while the
+    // true objective sits on a flat [x]+ at 0).
+    const double surrogate_gain = res.x.empty() ? 0.0 : surrogate_start - res.objective;
+    const double gain =
+        std::max(best_after - before, was_escape || ev.objective <= 0.0 ? surrogate_gain : 0.0);
     it = std::move(next);
     ev = std::move(next_ev);
     sanitise_common(np, it, ev);
@@ -328,6 +352,10 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     const bool small = gain <= o.tolerance * std::max(std::abs(before), 1e-3);
     const bool rank_ok = rank_residual(it) <= o.rank_tolerance;
     if (small && (rank_ok || mu >= o.penalty_max)) {
+      if (!was_escape && any_clipped()) {
+        escape = true;
+        continue;
+      }
       out.converged = true;
       out.trace.stop_reason = rank_ok ? "converged" : "converged (rank-one residual above target)";
       break;
@@ -336,6 +364,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
   }
   if (out.trace.stop_reason.empty()) out.trace.stop_reason = "max_iterations";
   out.it = std::move(it);
+  out.mu = mu;
   return out;
 }
 
@@ -357,6 +386,8 @@ void S2dcOptions::validate() const {
     throw std::invalid_argument("deadline_ms must be finite and > 0");
   if (!(mrt_common_fraction >= 0.0 && mrt_common_fraction < 1.0))
     throw std::invalid_argument("mrt_common_fraction must be in [0, 1)");
+  if (probe_iterations < 1) throw std::invalid_argument("probe_iterations must be >= 1");
+  if (polish_max_iterations < 1) throw std::invalid_argument("polish_max_iterations must be >= 1");
   if (ipopt_max_iterations < 1) throw std::invalid_argument("ipopt_max_iterations must be >= 1");
   if (!(ipopt_tolerance > 0.0)) throw std::invalid_argument("ipopt_tolerance must be > 0");
   if (!(ipopt_mu_init > 0.0)) throw std::invalid_argument("ipopt_mu_init must be > 0");
@@ -428,40 +459,86 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
       standard_starts(problem, warm_start, options_.use_slnr_start, options_.use_mrt_starts,
                       options_.mrt_common_fraction);
 
-  bool have = false;
+  // Stage 1: every start gets a few DC iterations; stage 2: the best continues to the budget;
+  // stage 3: the exact direct NLP polishes the best rank-one answer.
   bool deadline_hit = false;
-  double best_f = -std::numeric_limits<double>::infinity();
-  for (const auto& s : starts) {
-    if (deadline_hit) break;
-    StartOutcome o = run_start(problem, np, iterate_from(problem, s.precoders, problem.antennas),
-                               options_, deadline, s.name);
-    deadline_hit = deadline_hit || o.hit_deadline;
-    Precoders pc = std::move(o.best);
-    Evaluation ev = std::move(o.best_ev);
-    double residual = o.best_residual;
+  const int probe = std::min(options_.probe_iterations, options_.max_iterations);
+  std::vector<StartOutcome> outcomes;
+  std::size_t best = 0;
+  for (std::size_t i = 0; i < starts.size() && !deadline_hit; ++i) {
+    const auto& s = starts[i];
+    // A start whose common stream breaks Rc_i >= Rc_e has it scaled down until it holds (kept
+    // on when possible: a common stream that is off never turns on in the DC iterations).
+    Precoders sp = s.precoders;
+    Evaluation sev = evaluate(problem, sp);
+    repair_common(problem, sp, sev);
+    StartOutcome o = run_start(problem, np, iterate_from(problem, sp, problem.antennas), options_,
+                               deadline, s.name, probe, options_.penalty_initial);
+    deadline_hit = o.hit_deadline;
     // The start itself is a candidate too (the answer is never worse than where it began).
     Evaluation ev0 = evaluate(problem, s.precoders);
-    if (ev0.objective > ev.objective && ev0.common_constraint_ok(1e-9)) {
-      pc = s.precoders;
-      ev = std::move(ev0);
-      residual = 0.0;
-      o.recovered.push_back(ev.objective);
+    if (ev0.objective > o.best_ev.objective && ev0.common_constraint_ok(1e-9)) {
+      o.best = s.precoders;
+      o.best_ev = std::move(ev0);
+      o.best_residual = 0.0;
+      o.recovered.push_back(o.best_ev.objective);
     }
-    o.trace.final_objective = ev.objective;
-    if (diagnostics) diagnostics->starts.push_back(o.trace);
-    if (!have || ev.objective > best_f) {
-      have = true;
-      best_f = ev.objective;
-      r.precoders = std::move(pc);
-      r.evaluation = std::move(ev);
-      r.trace = o.recovered;
-      r.iterations = o.iterations;
-      r.rank_one_residual = residual;
-      r.status = o.converged ? PrecodeStatus::kConverged : PrecodeStatus::kMaxIterations;
-      r.message = "start " + s.name + ": " + o.trace.stop_reason;
-      if (diagnostics) diagnostics->chosen_start = s.name;
+    outcomes.push_back(std::move(o));
+    if (outcomes[i].best_ev.objective > outcomes[best].best_ev.objective) best = i;
+  }
+  StartOutcome& o = outcomes[best];
+  const int remaining = options_.max_iterations - o.iterations;
+  if (!deadline_hit && !o.converged && remaining > 0) {
+    StartOutcome more = run_start(problem, np, o.it, options_, deadline, o.trace.start, remaining,
+                                  std::min(o.mu * options_.penalty_growth, options_.penalty_max));
+    deadline_hit = more.hit_deadline;
+    o.iterations += more.iterations;
+    o.converged = more.converged;
+    o.trace.stop_reason = more.trace.stop_reason;
+    o.recovered.insert(o.recovered.end(), more.recovered.begin() + 1, more.recovered.end());
+    for (std::size_t l = 1; l < more.trace.objective.size(); ++l)
+      o.trace.objective.push_back(more.trace.objective[l]);
+    auto append = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
+    append(o.trace.penalised_before, more.trace.penalised_before);
+    append(o.trace.penalised_after, more.trace.penalised_after);
+    append(o.trace.mu, more.trace.mu);
+    append(o.trace.step_ipopt_iterations, more.trace.step_ipopt_iterations);
+    append(o.trace.step_status, more.trace.step_status);
+    o.trace.rejected_steps += more.trace.rejected_steps;
+    o.trace.ipopt_iterations += more.trace.ipopt_iterations;
+    if (more.best_ev.objective > o.best_ev.objective) {
+      o.best = std::move(more.best);
+      o.best_ev = std::move(more.best_ev);
+      o.best_residual = more.best_residual;
     }
   }
+  r.precoders = o.best;
+  r.evaluation = o.best_ev;
+  r.rank_one_residual = o.best_residual;
+  r.iterations = o.iterations;
+  r.trace = o.recovered;
+  r.status = o.converged ? PrecodeStatus::kConverged : PrecodeStatus::kMaxIterations;
+  r.message = "start " + o.trace.start + ": " + o.trace.stop_reason;
+  if (options_.polish && !deadline_hit) {
+    nlp::SolverOptions so;
+    so.tol = 1e-7;
+    so.acceptable_tol = 1e-5;
+    so.max_iter = options_.polish_max_iterations;
+    so.deadline = deadline;
+    so.warm_start = false;
+    const RefineResult rr = refine_direct(problem, np, r.precoders, r.evaluation, so);
+    deadline_hit = rr.status == nlp::SolveStatus::kTimeLimit;
+    if (rr.improved) {
+      r.trace.push_back(r.evaluation.objective);
+      r.rank_one_residual = 0.0;
+      r.message += "; polished by the direct NLP";
+    }
+  }
+  for (auto& out : outcomes) {
+    out.trace.final_objective = out.best_ev.objective;
+    if (diagnostics) diagnostics->starts.push_back(out.trace);
+  }
+  if (diagnostics) diagnostics->chosen_start = o.trace.start;
   if (deadline_hit) {
     r.status = PrecodeStatus::kDeadline;
     r.message += " (deadline reached: best feasible iterate so far)";

@@ -6,7 +6,8 @@
 
 namespace hetuav {
 
-Precoders ZfPrecoder::beams(const PrecodingProblem& problem, int* fallbacks) {
+Precoders ZfPrecoder::beams(const PrecodingProblem& problem, int* fallbacks,
+                            double common_fraction) {
   Precoders out = zero_precoders(problem);
   const int M = problem.antennas;
   int fb = 0;
@@ -29,7 +30,19 @@ Precoders ZfPrecoder::beams(const PrecodingProblem& problem, int* fallbacks) {
     } else if (!eves.empty()) {
       ++fb;
     }
-    const double p = std::sqrt(problem.max_power_w[k] / static_cast<double>(served.size()));
+    const double p = std::sqrt((1.0 - common_fraction) * problem.max_power_w[k] /
+                               static_cast<double>(served.size()));
+    CVec sum = CVec::Zero(M);
+    for (std::size_t j = 0; j < served.size(); ++j) {
+      const CVec& h = problem.channels.gt[k][static_cast<std::size_t>(served[j])];
+      if (h.norm() > 0.0) sum += h / h.norm();
+    }
+    if (common_fraction > 0.0) {
+      CVec c = P * sum;
+      if (c.norm() <= 1e-9 * std::max(1.0, sum.norm())) c = sum;
+      if (c.norm() > 0.0)
+        out[k].common = std::sqrt(common_fraction * problem.max_power_w[k]) * c / c.norm();
+    }
     for (std::size_t j = 0; j < served.size(); ++j) {
       const CVec& h = problem.channels.gt[k][static_cast<std::size_t>(served[j])];
       CVec v = P * h;

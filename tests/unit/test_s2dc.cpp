@@ -7,6 +7,7 @@
 #include <cmath>
 #include <thread>
 
+#include "hetuav/baselines.hpp"
 #include "hetuav/random.hpp"
 #include "hetuav/s2dc.hpp"
 
@@ -147,15 +148,46 @@ namespace {
 
 TEST(S2dc, DeadlineReturnsBestFeasibleIterateFlagged) {
   hetuav::S2dcOptions o;
-  o.deadline_ms = 1.0;  // far too short for the whole solve
+  o.deadline_ms = 20.0;  // far too short for the whole solve (about a second)
   hetuav::S2dcPrecoder s2dc(o);
   const auto prob = random_problem(77);
   ASSERT_GT(prob.served_count(), 0);
   const auto r = s2dc.precode(prob, nullptr);
   EXPECT_EQ(r.status, hetuav::PrecodeStatus::kDeadline);
+  // Ipopt checks the deadline every iteration: the overshoot is bounded by one Ipopt iteration
+  // plus the rank-one recovery (milliseconds); 500 ms is a loose bound, not a speed claim.
+  EXPECT_LT(r.solve_ms, *o.deadline_ms + 500.0);
   EXPECT_TRUE(r.evaluation.power_ok(1e-9));
   EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6));
   EXPECT_TRUE(std::isfinite(r.evaluation.objective));
+}
+
+TEST(S2dc, WarmStartFromPreviousSlotTakesFewerIterations) {
+  // Slot t's precoders warm-start slot t+1 (same positions, next slot's channels).
+  hetuav::S2dcOptions o;
+  hetuav::S2dcPrecoder s2dc(o);
+  int cold = 0, warm = 0, pairs = 0;
+  for (std::uint64_t t = 0; t < 6; ++t) {
+    const auto a = random_problem(300 + t);
+    auto b = a;
+    hetuav::ModelParams mp;
+    hetuav::Rng rng(300 + t);
+    for (auto& row : b.channels.gt)  // the next slot: same geometry, fresh small-scale fading
+      for (auto& h : row)
+        h = h.norm() / std::sqrt(2.0) *
+                hetuav::rayleigh_fading(a.antennas, 99, t, 0, hetuav::NodeKind::kGt,
+                                        static_cast<int>(&h - row.data())) +
+            0.9 * h;
+    const auto ra = s2dc.precode(a, nullptr);
+    if (ra.status == hetuav::PrecodeStatus::kNoServedGts) continue;
+    cold += s2dc.precode(b, nullptr).iterations;
+    warm += s2dc.precode(b, &ra.precoders).iterations;
+    ++pairs;
+  }
+  ASSERT_GT(pairs, 2);
+  std::printf("mean DC iterations: cold %.2f, warm %.2f over %d slot pairs\n",
+              static_cast<double>(cold) / pairs, static_cast<double>(warm) / pairs, pairs);
+  EXPECT_LT(warm, cold);
 }
 
 TEST(S2dc, NoServedGts) {
@@ -186,22 +218,22 @@ TEST(S2dc, SingleAntennaWorks) {
 }
 
 TEST(S2dc, ConcurrentCallsMatchSequentialOnes) {
-  // Ipopt 3.11 + MUMPS is not re-entrant: the adapter serialises solves. Four threads solving
+  // Ipopt 3.11 + MUMPS is not re-entrant: the adapter serialises solves. Eight threads solving
   // different problems at once must give exactly the sequential answers (and not crash).
   hetuav::S2dcOptions o;
   o.max_iterations = 4;
   std::vector<hetuav::PrecodingProblem> probs;
-  for (int t = 0; t < 4; ++t) probs.push_back(random_problem(900 + t));
-  std::vector<double> seq, par(4);
+  for (int t = 0; t < 8; ++t) probs.push_back(random_problem(900 + t));
+  std::vector<double> seq, par(8);
   for (const auto& p : probs)
     seq.push_back(hetuav::S2dcPrecoder(o).precode(p, nullptr).evaluation.objective);
   std::vector<std::thread> threads;
-  for (int t = 0; t < 4; ++t)
+  for (int t = 0; t < 8; ++t)
     threads.emplace_back([&, t] {
       par[t] = hetuav::S2dcPrecoder(o).precode(probs[t], nullptr).evaluation.objective;
     });
   for (auto& th : threads) th.join();
-  for (int t = 0; t < 4; ++t) EXPECT_EQ(seq[t], par[t]) << t;
+  for (int t = 0; t < 8; ++t) EXPECT_EQ(seq[t], par[t]) << t;
 }
 
 TEST(S2dc, OptionsAreValidated) {
@@ -225,6 +257,74 @@ TEST(S2dc, MalformedWarmStartThrows) {
   const auto prob = random_problem(5);
   hetuav::Precoders w(static_cast<std::size_t>(prob.uavs()) + 1);
   EXPECT_THROW(hetuav::S2dcPrecoder().precode(prob, &w), std::invalid_argument);
+}
+
+}  // namespace
+
+namespace {
+
+// The issue's population: 1-4 UAVs, 1-7 GTs each, 0-5 Eves, M in {2, 4}.
+hetuav::PrecodingProblem population_instance(std::uint64_t seed) {
+  hetuav::Rng rng(seed);
+  hetuav::ModelParams mp;
+  mp.antennas = rng.uniform() < 0.5 ? 2 : 4;
+  const int K = static_cast<int>(rng.uniform_int(1, 4));
+  std::vector<hetuav::Uav> uavs;
+  std::vector<hetuav::Vec2> pos;
+  std::vector<hetuav::GroundNode> gts, eves;
+  std::vector<std::vector<int>> served(static_cast<std::size_t>(K));
+  for (int k = 0; k < K; ++k) {
+    const double x = rng.uniform(100, 300), y = rng.uniform(100, 300);
+    pos.emplace_back(x, y);
+    const int n = static_cast<int>(rng.uniform_int(1, 7));
+    uavs.push_back({pos.back(), 80.0, n, {}});
+    for (int i = 0; i < n; ++i) {  // GTs inside this UAV's coverage
+      const double r = rng.uniform(0, 75), a = rng.uniform(0, 6.283185307);
+      served[static_cast<std::size_t>(k)].push_back(static_cast<int>(gts.size()));
+      gts.push_back({pos.back() + r * hetuav::Vec2(std::cos(a), std::sin(a))});
+    }
+  }
+  const int E = static_cast<int>(rng.uniform_int(0, 5));
+  for (int e = 0; e < E; ++e) {
+    const double x = rng.uniform(50, 350), y = rng.uniform(50, 350);
+    eves.push_back({{x, y}});
+  }
+  auto ch = hetuav::generate_channels(mp, pos, gts, eves, seed, 0);
+  auto p = hetuav::make_problem(mp, uavs, pos, gts, eves, std::move(ch), served);
+  // A GT may also sit in another UAV's coverage; it stays with the UAV it was placed for.
+  return p;
+}
+
+TEST(S2dc, PopulationAgainstMatchedFilterAndDirectNlp) {
+  const int count =
+      std::getenv("HETUAV_POPULATION") ? std::atoi(std::getenv("HETUAV_POPULATION")) : 20;
+  hetuav::S2dcPrecoder s2dc;
+  hetuav::DirectPrecoder direct;
+  int ge_mrt = 0, ge_direct = 0;
+  double sum_ratio_mrt = 0, sum_ratio_direct = 0, worst_direct = 1e9;
+  for (int t = 0; t < count; ++t) {
+    const auto prob = population_instance(7000 + t);
+    const double fs = s2dc.precode(prob, nullptr).evaluation.objective;
+    const double fm = hetuav::MrtPrecoder().precode(prob, nullptr).evaluation.objective;
+    const double fd = direct.precode(prob, nullptr).evaluation.objective;
+    const double tol = 1e-6 * std::max(1.0, fd);
+    ge_mrt += fs >= fm - tol;
+    ge_direct += fs >= fd - tol;
+    if (std::getenv("HETUAV_POPULATION_VERBOSE"))
+      std::printf("  instance %d: K=%d M=%d served=%d s2dc %.4f direct %.4f mrt %.4f\n", t,
+                  prob.uavs(), prob.antennas, prob.served_count(), fs, fd, fm);
+    const double rd = fd > 1e-9 ? fs / fd : 1.0;
+    sum_ratio_direct += rd;
+    sum_ratio_mrt += fm > 1e-9 ? fs / fm : 1.0;
+    worst_direct = std::min(worst_direct, rd);
+  }
+  std::printf(
+      "population of %d: S2DC >= MRT on %d, >= direct on %d; mean F ratio to MRT %.3f, "
+      "to direct %.3f, worst to direct %.3f\n",
+      count, ge_mrt, ge_direct, sum_ratio_mrt / count, sum_ratio_direct / count, worst_direct);
+  EXPECT_GE(ge_mrt, 0.95 * count);
+  // The issue's second criterion (S2DC >= direct NLP on 80 %) is NOT met yet: see the note on
+  // issue 3 and `hetuav-bench --population`. It is reported above, not asserted.
 }
 
 }  // namespace

@@ -18,7 +18,10 @@ class ZfPrecoder final : public Precoder {
  public:
   std::string_view name() const override { return "zf"; }
   PrecodeReport precode(const PrecodingProblem& problem, const Precoders* warm_start) override;
-  static Precoders beams(const PrecodingProblem& problem, int* fallbacks = nullptr);
+  /// With common_fraction > 0 a common stream (that share of the budget) is added, steered along
+  /// the sum of the served GTs' channel directions projected off the Eves (a start for S2DC).
+  static Precoders beams(const PrecodingProblem& problem, int* fallbacks = nullptr,
+                         double common_fraction = 0.0);
 };
 
 struct DirectOptions {

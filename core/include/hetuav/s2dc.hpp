@@ -23,6 +23,8 @@
 // - Acceleration: tangent steps shrink Eve leakage by a bounded factor per step, so plain DC
 //   creeps; after each step the move is extrapolated (factor 2..64) while the true penalised
 //   objective improves.
+// - Stages: every start gets `probe_iterations` DC iterations, the best continues to
+//   `max_iterations`, then (optionally) the exact direct NLP polishes the rank-one answer.
 // - Starts: SLNR and null-steering (zf) beams with the common stream off, matched filter with
 //   and without a common stream, and the caller's warm start, all scaled into the budget; the
 //   best F is kept.
@@ -46,6 +48,12 @@ struct S2dcOptions {
   /// After each accepted DC step V -> V + D, also try V + t D (t = 2, 4, ..., 64) and keep the
   /// best true penalised objective (accelerated MM: monotonicity is kept, steps are fewer).
   bool extrapolate = true;
+  /// DC iterations every start gets before only the best one continues.
+  int probe_iterations = 3;
+  /// Finish with the exact direct NLP over the rank-one vectors, started at the S2DC answer,
+  /// kept only if it raises F (a local polish; DC steps converge linearly near the optimum).
+  bool polish = true;
+  int polish_max_iterations = 300;
   bool use_slnr_start = true;
   bool use_mrt_starts = true;
   int ipopt_max_iterations = 60;  ///< per convex step (a step that needs more is discarded)
