@@ -74,10 +74,7 @@ DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const
       const int i = served[static_cast<std::size_t>(j)];
       int sigma = -1;
       if (!eves.empty()) {
-        double s0 = 0.0;
-        for (const auto& link : ev.eve_links)
-          if (link.uav == k) s0 = std::max(s0, link.private_rate[static_cast<std::size_t>(j)]);
-        sigma = nb.scalar(0.0, nlp::kInf, s0);
+        sigma = nb.scalar(0.0, nlp::kInf, ev.max_eve_private_rate(k, static_cast<std::size_t>(j)));
         for (int e : eves) {  // log2 U_e - log2 Y_ej <= sigma
           QuadLogRow r;
           add_log(r, T.eve_U(k, e), +1.0);
@@ -160,17 +157,10 @@ PrecodeReport DirectPrecoder::precode(const PrecodingProblem& problem,
     return r;
   };
   if (problem.served_count() == 0) {
-    r.status = PrecodeStatus::kNoServedGts;
-    r.message = "no UAV serves a GT";
-    r.precoders = zero_precoders(problem);
-    r.evaluation = evaluate(problem, r.precoders);
-    r.trace = {0.0};
+    r = no_served_report(problem, r.method);
     return finish();
   }
-  std::optional<Clock::time_point> deadline;
-  if (options_.deadline_ms)
-    deadline = t0 + std::chrono::duration_cast<Clock::duration>(
-                        std::chrono::duration<double, std::milli>(*options_.deadline_ms));
+  const auto deadline = deadline_after(t0, options_.deadline_ms);
   const PrecodingProblem np = normalise(problem);
   bool have = false, hit_deadline = false, hit_limit = false;
   for (const auto& s :

@@ -12,6 +12,24 @@
 
 namespace hetuav::detail {
 
+std::optional<std::chrono::steady_clock::time_point> deadline_after(
+    std::chrono::steady_clock::time_point t0, std::optional<double> ms) {
+  if (!ms) return std::nullopt;
+  return t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                  std::chrono::duration<double, std::milli>(*ms));
+}
+
+PrecodeReport no_served_report(const PrecodingProblem& problem, const std::string& method) {
+  PrecodeReport r;
+  r.method = method;
+  r.status = PrecodeStatus::kNoServedGts;
+  r.message = "no UAV serves a GT";
+  r.precoders = zero_precoders(problem);
+  r.evaluation = evaluate(problem, r.precoders);
+  r.trace = {0.0};
+  return r;
+}
+
 PrecodingProblem normalise(const PrecodingProblem& in) {
   PrecodingProblem p = in;
   const double inv_sigma = 1.0 / std::sqrt(in.noise_w);

@@ -3,7 +3,9 @@
 // the standard starts, and affine stream-gain expressions (the arguments of every rate's logs).
 #pragma once
 
+#include <chrono>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,6 +15,12 @@
 namespace hetuav::detail {
 
 using nlp::CMat;
+
+/// The wall-clock deadline `ms` after t0 (none when ms is empty).
+std::optional<std::chrono::steady_clock::time_point> deadline_after(
+    std::chrono::steady_clock::time_point t0, std::optional<double> ms);
+/// The report of a problem where no UAV serves a GT: every UAV silent, status no_served_gts.
+PrecodeReport no_served_report(const PrecodingProblem& problem, const std::string& method);
 
 /// h' = h sqrt(Pmax_k) / sigma, noise 1, budget 1: gains are SNRs at full power.
 PrecodingProblem normalise(const PrecodingProblem& in);

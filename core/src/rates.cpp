@@ -162,6 +162,13 @@ StreamGains gains_of(const PrecodingProblem& problem, const Precoders& precoders
   return g;
 }
 
+double Evaluation::max_eve_private_rate(int k, std::size_t j) const {
+  double m = 0.0;
+  for (const auto& link : eve_links)
+    if (link.uav == k) m = std::max(m, link.private_rate[j]);
+  return m;
+}
+
 Evaluation evaluate(const PrecodingProblem& problem, const Precoders& precoders) {
   return evaluate_gains(problem, gains_of(problem, precoders));
 }

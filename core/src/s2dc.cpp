@@ -120,9 +120,7 @@ Surrogate build_surrogate(const StepInputs& in) {
         int sigma = -1;
         double sigma_start = 0.0;
         if (!eves.empty()) {
-          for (const auto& link : ev.eve_links)
-            if (link.uav == k)
-              sigma_start = std::max(sigma_start, link.private_rate[static_cast<std::size_t>(j)]);
+          sigma_start = ev.max_eve_private_rate(k, static_cast<std::size_t>(j));
           sigma = nb.scalar(0.0, nlp::kInf, sigma_start);
           for (int e : eves) {
             const auto [yY, lY] = log_slack(T.eve_Y(k, e, j));
@@ -254,9 +252,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       in.common_on.push_back(!np.served[k].empty() && it[k][0].squaredNorm() > 0.0);
       std::vector<bool> on;
       for (std::size_t j = 0; j < np.served[k].size(); ++j) {
-        double eve_max = 0.0;
-        for (const auto& link : ev.eve_links)
-          if (link.uav == static_cast<int>(k)) eve_max = std::max(eve_max, link.private_rate[j]);
+        const double eve_max = ev.max_eve_private_rate(static_cast<int>(k), j);
         // A clipped private term contributes its tight minorant 0, except when F is already 0:
         // then the unclipped rate (a looser minorant) lets the step climb out of the flat
         // region, and the true objective cannot fall below 0.
@@ -434,11 +430,7 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
   const auto t0 = Clock::now();
   problem.validate();
   if (warm_start) check_shapes(problem, *warm_start);
-  std::optional<Clock::time_point> deadline;
-  if (options_.deadline_ms)
-    deadline = t0 + std::chrono::duration_cast<Clock::duration>(
-                        std::chrono::duration<double, std::milli>(*options_.deadline_ms));
-
+  const auto deadline = deadline_after(t0, options_.deadline_ms);
   PrecodeReport r;
   r.method = "s2dc";
   auto finish = [&]() {
@@ -446,11 +438,7 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     return r;
   };
   if (problem.served_count() == 0) {
-    r.status = PrecodeStatus::kNoServedGts;
-    r.message = "no UAV serves a GT";
-    r.precoders = zero_precoders(problem);
-    r.evaluation = evaluate(problem, r.precoders);
-    r.trace = {0.0};
+    r = no_served_report(problem, r.method);
     return finish();
   }
 

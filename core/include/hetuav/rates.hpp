@@ -90,6 +90,8 @@ struct Evaluation {
   /// Power: the largest relative excess max(P_k / Pmax_k - 1, 0).
   double power_violation = 0.0;
   bool common_constraint_ok(double tol = 1e-6) const { return common_violation <= tol; }
+  /// max over the Eves of UAV k of Rp_e,j for its j-th private stream (0 without Eves).
+  double max_eve_private_rate(int k, std::size_t j) const;
   bool power_ok(double tol = 1e-6) const { return power_violation <= tol; }
 };
 
