@@ -4,6 +4,9 @@ add_library(hetuav_api
   src/json_reader.cpp
   src/scenario_json.cpp
   src/precode_json.cpp
+  src/sha256.cpp
+  src/policy_file.cpp
+  src/plan_json.cpp
 )
 add_library(hetuav::api ALIAS hetuav_api)
 target_include_directories(hetuav_api PUBLIC

@@ -11,6 +11,8 @@ add_library(hetuav_core
   src/mrt.cpp
   src/environment.cpp
   src/simple_policies.cpp
+  src/observation.cpp
+  src/actor.cpp
   src/s2dc.cpp
   src/zf.cpp
   src/direct.cpp

@@ -10,6 +10,7 @@
 
 #include "hetuav/api/errors.hpp"
 #include "hetuav/api/json_reader.hpp"
+#include "hetuav/api/plan_json.hpp"
 #include "hetuav/api/precode_json.hpp"
 #include "hetuav/api/scenario_json.hpp"
 #include "hetuav/s2dc.hpp"
@@ -29,6 +30,8 @@ struct State {
   std::string gen_out;
   bool gen_all = false;
   std::string precode_input;  // empty or "-": stdin
+  std::string plan_input;
+  std::string policies_dir;
 };
 State& state() {
   static State s;
@@ -93,6 +96,23 @@ int run_precode(const std::string& body, std::ostream& out) {
     const PrecodeReport rep =
         precoder->precode(req.problem, req.warm_start ? &*req.warm_start : nullptr);
     out << dump(api::precode_response(req, rep)) << "\n";
+    return 0;
+  } catch (const api::ApiError& e) {
+    out << dump(api::problem_json(e)) << "\n";
+    return 2;
+  }
+}
+
+int run_plan(const std::string& body, const std::string& policies_dir, std::ostream& out) {
+  auto dump = [](const nlohmann::json& j) {
+    return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  };
+  try {
+    const api::PlanRequest req = api::parse_plan_request(api::parse_json(body));
+    const api::PolicyRegistry reg = api::PolicyRegistry::load_dir(policies_dir);
+    for (const auto& [file, err] : reg.errors())
+      std::cerr << "policy " << file << " refused: " << err << "\n";
+    out << dump(api::plan(reg, req)) << "\n";
     return 0;
   } catch (const api::ApiError& e) {
     out << dump(api::problem_json(e)) << "\n";
@@ -166,6 +186,11 @@ void register_commands(CLI::App& app) {
       "precode", "Read a /v1/precode request (JSON) and print its response (see API.md)");
   pc->add_option("--input", s.precode_input, "Request file (default: stdin)");
 
+  auto* pl = app.add_subcommand(
+      "plan", "Read a /v1/plan request (JSON) and print each UAV's next action (see API.md)");
+  pl->add_option("--input", s.plan_input, "Request file (default: stdin)");
+  pl->add_option("--policies", s.policies_dir, "Directory of policy files")->required();
+
   auto* sc = app.add_subcommand("scenario", "Scenario tools");
   sc->require_subcommand(1);
   sc->add_subcommand("list", "List the built-in scenario recipes");
@@ -180,6 +205,8 @@ int run_selected(const CLI::App& app) {
   try {
     if (app.got_subcommand("precode"))
       return run_precode(read_input(state().precode_input), std::cout);
+    if (app.got_subcommand("plan"))
+      return run_plan(read_input(state().plan_input), state().policies_dir, std::cout);
     if (app.got_subcommand("episode")) {
       run_episode(state().episode, std::cout);
       return 0;

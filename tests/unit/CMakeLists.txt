@@ -10,10 +10,20 @@ add_executable(unit_tests
   test_nlp.cpp
   test_baselines.cpp
   test_precode_json.cpp
+  test_policy.cpp
 )
 target_link_libraries(unit_tests PRIVATE hetuav_cli hetuav::api hetuav::core GTest::gtest_main
   hetuav_warnings)
 # White-box tests of core internals (the NLP layer) see core/src.
 target_include_directories(unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
-target_compile_definitions(unit_tests PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_SCENARIOS_DIR}")
-gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60)
+set(HETUAV_TEST_POLICY_DIR ${PROJECT_BINARY_DIR}/test-policies)
+target_compile_definitions(unit_tests PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_SCENARIOS_DIR}"
+  HETUAV_TEST_POLICY_DIR="${HETUAV_TEST_POLICY_DIR}")
+# A policy with random weights and test vectors from the independent NumPy reference
+# (Debian's python3-numpy, so the system interpreter).
+add_test(NAME policy.generate_test_policy
+  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/py/make_policy.py
+          ${HETUAV_TEST_POLICY_DIR} testpol --seed 5 --agents 4 --uavs 4)
+set_tests_properties(policy.generate_test_policy PROPERTIES FIXTURES_SETUP test_policy)
+gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES FIXTURES_REQUIRED test_policy)

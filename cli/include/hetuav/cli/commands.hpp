@@ -29,6 +29,9 @@ struct EpisodeOptions {
 /// (exit 2 for a bad request) to `out`.
 int run_precode(const std::string& body, std::ostream& out);
 
+/// Answers one /v1/plan request body with the policies of a directory.
+int run_plan(const std::string& body, const std::string& policies_dir, std::ostream& out);
+
 /// Plays one offline episode and prints a per-slot table and a summary to `out`.
 EpisodeTotals run_episode(const EpisodeOptions& options, std::ostream& out);
 

@@ -1,0 +1,28 @@
+// POST /v1/plan: JSON mapping and the swarm planner over a loaded policy.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "hetuav/api/policy_file.hpp"
+#include "hetuav/api/precode_json.hpp"
+#include "hetuav/observation.hpp"
+
+namespace hetuav::api {
+
+struct PlanRequest {
+  std::string policy;
+  SwarmState state;
+  double altitude_m = 100.0;  ///< the UAVs' z (echoed in next_position_m)
+  bool sample = false;        ///< mode: greedy (false) or seeded sampling
+  std::uint64_t seed = 0;
+};
+
+/// Parses and validates a /v1/plan request (ApiError with the JSON pointer on failure).
+PlanRequest parse_plan_request(const nlohmann::json& j, const RequestLimits& limits = {});
+
+/// Runs every UAV's actor (one call for the swarm) and returns the /v1/plan response.
+/// Throws ApiError(kUnknownPolicy) or ApiError(kInvalidValue) for a UAV-count mismatch.
+nlohmann::json plan(const PolicyRegistry& registry, const PlanRequest& request);
+
+}  // namespace hetuav::api

@@ -1,0 +1,60 @@
+// Policy files: <name>.safetensors (8-byte little-endian header length, JSON header, raw
+// little-endian float32 tensors named agents.<a>.<LibTorch parameter name>) plus <name>.json,
+// the manifest (name, version, sha256 of the safetensors file, architecture, action encoding,
+// observation layout, agents and which drives which UAV, scenario, recipe, test vectors).
+// The loader refuses any file that is malformed or whose test vectors the engine does not
+// reproduce, with a specific message.
+#pragma once
+
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "hetuav/actor.hpp"
+
+namespace hetuav::api {
+
+class PolicyError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Policy {
+  std::string name, version, sha256, scenario;
+  ActorConfig config;
+  std::vector<double> speed_levels_mps;
+  std::vector<int> uav_agent;  ///< which agent drives UAV k (one entry per trained UAV)
+  nlohmann::json manifest;     ///< as loaded, minus the test vectors
+  std::vector<std::shared_ptr<const ActorWeights>> agents;  ///< one actor per agent
+  /// Agent for UAV k of a request with `uavs` UAVs; throws std::invalid_argument when the
+  /// policy has several agents and the count differs from the one it was trained for.
+  int agent_for(int k, int uavs) const;
+};
+
+/// Loads <dir>/<name>.safetensors + <dir>/<name>.json and checks the test vectors.
+Policy load_policy(const std::filesystem::path& manifest_path);
+
+/// Lower-case hex SHA-256 of a byte string.
+std::string sha256_hex(std::string_view bytes);
+
+/// Every policy of a directory, by name; each with its own inference engines.
+class PolicyRegistry {
+ public:
+  /// Loads every *.json manifest in `dir`. A file that fails is skipped and its error kept.
+  static PolicyRegistry load_dir(const std::filesystem::path& dir);
+  const Policy* find(const std::string& name) const;
+  std::vector<std::string> names() const;
+  const std::map<std::string, std::string>& errors() const { return errors_; }
+  void add(Policy p);
+
+ private:
+  std::map<std::string, std::shared_ptr<const Policy>> policies_;
+  std::map<std::string, std::string> errors_;
+};
+
+}  // namespace hetuav::api

@@ -1,0 +1,128 @@
+#include "hetuav/api/plan_json.hpp"
+
+#include <algorithm>
+#include <chrono>
+
+#include "hetuav/actions.hpp"
+#include "hetuav/api/json_reader.hpp"
+#include "hetuav/random.hpp"
+
+namespace hetuav::api {
+namespace {
+
+Vec2 read_xy(const json& j, const std::string& ptr, double area, double* z) {
+  read_array(j, ptr, 3, 3);
+  const double x = read_number(j[0], child_pointer(ptr, 0), {0.0, area});
+  const double y = read_number(j[1], child_pointer(ptr, 1), {0.0, area});
+  const double zz = read_number(j[2], child_pointer(ptr, 2), {0.0, 1e4});
+  if (z) *z = zz;
+  return {x, y};
+}
+
+std::vector<Vec2> read_nodes(const ObjectReader& r, std::string_view key, int max, double area) {
+  std::vector<Vec2> out;
+  const json* arr = r.optional(key);
+  if (!arr) return out;
+  read_array(*arr, r.at(key), 0, static_cast<std::size_t>(max), true);
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    ObjectReader n((*arr)[i], child_pointer(r.at(key), i));
+    n.allow_only({"position_m"});
+    out.push_back(read_xy(n.required("position_m"), n.at("position_m"), area, nullptr));
+  }
+  return out;
+}
+
+}  // namespace
+
+PlanRequest parse_plan_request(const json& j, const RequestLimits& L) {
+  ObjectReader r(j, "");
+  r.allow_only({"policy", "area_m", "uavs", "gts", "eves", "mode", "seed"});
+  PlanRequest req;
+  req.policy = r.string("policy");
+  req.state.area_m = r.number("area_m", {0.0, L.max_coordinate_m, true, false});
+  const double D = req.state.area_m;
+  const json& uavs =
+      read_array(r.required("uavs"), r.at("uavs"), 1, static_cast<std::size_t>(L.max_uavs), true);
+  for (std::size_t k = 0; k < uavs.size(); ++k) {
+    ObjectReader u(uavs[k], child_pointer(r.at("uavs"), k));
+    u.allow_only({"position_m", "coverage_m", "capacity"});
+    double z = 0.0;
+    req.state.uav_positions.push_back(read_xy(u.required("position_m"), u.at("position_m"), D, &z));
+    if (k == 0) req.altitude_m = z;
+    req.state.coverage_m.push_back(u.number("coverage_m", {0.0, 2 * L.max_coordinate_m}));
+    req.state.capacity.push_back(static_cast<int>(u.integer("capacity", 0, L.max_gts)));
+  }
+  req.state.gts = read_nodes(r, "gts", L.max_gts, D);
+  req.state.eves = read_nodes(r, "eves", L.max_eves, D);
+  const std::string mode = r.opt_string("mode").value_or("greedy");
+  if (mode != "greedy" && mode != "sample")
+    throw ApiError(ErrorCode::kInvalidValue, "/mode",
+                   "mode must be 'greedy' or 'sample', got '" + mode + "'");
+  req.sample = mode == "sample";
+  req.seed = static_cast<std::uint64_t>(r.opt_integer("seed", 0, (1LL << 53)).value_or(0));
+  return req;
+}
+
+json plan(const PolicyRegistry& registry, const PlanRequest& req) {
+  const Policy* p = registry.find(req.policy);
+  if (!p)
+    throw ApiError(ErrorCode::kUnknownPolicy, "/policy", "no policy named '" + req.policy + "'");
+  const int K = static_cast<int>(req.state.uav_positions.size());
+  std::vector<int> agent(static_cast<std::size_t>(K));
+  for (int k = 0; k < K; ++k) {
+    try {
+      agent[static_cast<std::size_t>(k)] = p->agent_for(k, K);
+    } catch (const std::invalid_argument& e) {
+      throw ApiError(ErrorCode::kInvalidValue, "/uavs", e.what());
+    }
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<ActorNetwork> nets;
+  for (const auto& w : p->agents) nets.emplace_back(w);
+  json actions = json::array();
+  TokenMatrix tok;
+  VecF logits, probs;
+  for (int k = 0; k < K; ++k) {
+    encode_observation(req.state, k, tok);
+    nets[static_cast<std::size_t>(agent[static_cast<std::size_t>(k)])].logits(tok, logits);
+    softmax(logits, probs);
+    int a = 0;
+    if (req.sample) {
+      Rng rng = Rng::keyed({req.seed, static_cast<std::uint64_t>(k)});
+      double u = rng.uniform(), acc = 0.0;
+      a = static_cast<int>(probs.size()) - 1;
+      for (int i = 0; i < probs.size(); ++i) {
+        acc += probs[i];
+        if (u < acc) {
+          a = i;
+          break;
+        }
+      }
+    } else {
+      probs.maxCoeff(&a);
+    }
+    const int level = a / kDirections;
+    const auto dir = static_cast<Direction>(a % kDirections);
+    const double speed =
+        dir == Direction::kStill ? 0.0 : p->speed_levels_mps[static_cast<std::size_t>(level)];
+    const Vec2 pos = req.state.uav_positions[static_cast<std::size_t>(k)];
+    const Vec2 t = pos + speed * direction_vector(dir);
+    const double D = req.state.area_m;
+    json ja;
+    ja["uav"] = k;
+    ja["action"] = a;
+    ja["speed_mps"] = speed;
+    ja["direction"] = std::string(direction_name(dir));
+    ja["next_position_m"] = {std::clamp(t.x(), 0.0, D), std::clamp(t.y(), 0.0, D), req.altitude_m};
+    ja["probabilities"] = std::vector<float>(probs.data(), probs.data() + probs.size());
+    actions.push_back(std::move(ja));
+  }
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return {{"policy", p->name},
+          {"policy_sha256", p->sha256},
+          {"actions", actions},
+          {"inference_ms", ms}};
+}
+
+}  // namespace hetuav::api

@@ -1,0 +1,235 @@
+#include "hetuav/api/policy_file.hpp"
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+namespace hetuav::api {
+namespace {
+
+using nlohmann::json;
+constexpr std::uint64_t kMaxHeader = 100u << 20;  // 100 MiB
+constexpr float kTestVectorRelTol = 1e-4f;
+
+std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw PolicyError("cannot open " + p.string());
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string shape_str(const std::vector<int>& s) {
+  std::string out = "[";
+  for (std::size_t i = 0; i < s.size(); ++i) out += (i ? ", " : "") + std::to_string(s[i]);
+  return out + "]";
+}
+
+template <class T>
+T get(const json& j, const char* key, const std::string& where) {
+  if (!j.is_object() || !j.contains(key))
+    throw PolicyError(where + ": missing field '" + key + "'");
+  try {
+    return j.at(key).get<T>();
+  } catch (const json::exception&) {
+    throw PolicyError(where + ": field '" + key + "' has the wrong type");
+  }
+}
+
+struct TensorEntry {
+  std::vector<int> shape;
+  std::uint64_t begin = 0, end = 0;
+};
+
+}  // namespace
+
+int Policy::agent_for(int k, int uavs) const {
+  if (agents.size() == 1) return 0;
+  if (uavs != static_cast<int>(uav_agent.size()))
+    throw std::invalid_argument("policy '" + name + "' drives " + std::to_string(uav_agent.size()) +
+                                " UAVs with separate actors; the request has " +
+                                std::to_string(uavs));
+  return uav_agent[static_cast<std::size_t>(k)];
+}
+
+Policy load_policy(const std::filesystem::path& manifest_path) {
+  const std::string where = manifest_path.filename().string();
+  json m;
+  try {
+    m = json::parse(read_file(manifest_path));
+  } catch (const json::exception& e) {
+    throw PolicyError(where + ": manifest is not valid JSON: " + e.what());
+  }
+  Policy p;
+  p.name = get<std::string>(m, "name", where);
+  p.version = get<std::string>(m, "version", where);
+  p.sha256 = get<std::string>(m, "sha256", where);
+  p.scenario = m.value("scenario", "");
+  const json arch = get<json>(m, "architecture", where);
+  p.config.features = get<int>(arch, "features", where + " architecture");
+  p.config.d_model = get<int>(arch, "d_model", where + " architecture");
+  p.config.heads = get<int>(arch, "heads", where + " architecture");
+  p.config.layers = get<int>(arch, "layers", where + " architecture");
+  p.config.feedforward = get<int>(arch, "feedforward", where + " architecture");
+  p.config.mlp = get<std::vector<int>>(arch, "mlp", where + " architecture");
+  p.config.actions = get<int>(arch, "actions", where + " architecture");
+  if (arch.value("norm", "post") != "post")
+    throw PolicyError(where + ": only post-norm encoder layers are supported");
+  try {
+    p.config.validate();
+  } catch (const std::invalid_argument& e) {
+    throw PolicyError(where + ": architecture: " + e.what());
+  }
+  p.speed_levels_mps = get<std::vector<double>>(get<json>(m, "action_encoding", where),
+                                                "speed_levels_mps", where + " action_encoding");
+  if (static_cast<int>(p.speed_levels_mps.size()) * 5 != p.config.actions)
+    throw PolicyError(where + ": action_encoding has " + std::to_string(p.speed_levels_mps.size()) +
+                      " speed levels x 5 directions, " + "but the head has " +
+                      std::to_string(p.config.actions) + " actions");
+  const int n_agents = get<int>(m, "agents", where);
+  if (n_agents < 1 || n_agents > 64) throw PolicyError(where + ": agents must be in 1..64");
+  p.uav_agent = get<std::vector<int>>(m, "uav_agent", where);
+  for (int a : p.uav_agent)
+    if (a < 0 || a >= n_agents) throw PolicyError(where + ": uav_agent names an unknown agent");
+
+  // The weights file.
+  std::filesystem::path st = manifest_path;
+  st.replace_extension(".safetensors");
+  const std::string bytes = read_file(st);
+  const std::string sw = st.filename().string();
+  if (bytes.size() < 8)
+    throw PolicyError(sw + ": truncated: shorter than the 8-byte header length");
+  std::uint64_t n = 0;
+  for (int i = 7; i >= 0; --i)
+    n = (n << 8) | static_cast<unsigned char>(bytes[static_cast<std::size_t>(i)]);
+  if (n > kMaxHeader || n > bytes.size() - 8)
+    throw PolicyError(sw + ": oversized header: header length " + std::to_string(n) +
+                      " exceeds the file (" + std::to_string(bytes.size()) + " bytes) or 100 MiB");
+  json header;
+  try {
+    header = json::parse(bytes.begin() + 8, bytes.begin() + 8 + static_cast<std::ptrdiff_t>(n));
+  } catch (const json::exception& e) {
+    throw PolicyError(sw + ": header is not valid JSON: " + e.what());
+  }
+  if (!header.is_object()) throw PolicyError(sw + ": header is not a JSON object");
+  const std::uint64_t data_size = bytes.size() - 8 - n;
+  std::map<std::string, TensorEntry> entries;
+  for (const auto& [name, t] : header.items()) {
+    if (name == "__metadata__") continue;
+    const std::string dtype = t.is_object() ? t.value("dtype", "") : "";
+    if (dtype != "F32")
+      throw PolicyError(sw + ": tensor " + name + " has dtype '" + dtype + "', expected F32");
+    TensorEntry e;
+    e.shape = get<std::vector<int>>(t, "shape", sw + " tensor " + name);
+    const auto off = get<std::vector<std::uint64_t>>(t, "data_offsets", sw + " tensor " + name);
+    if (off.size() != 2 || off[1] < off[0])
+      throw PolicyError(sw + ": tensor " + name + " has malformed data_offsets");
+    e.begin = off[0];
+    e.end = off[1];
+    if (e.end > data_size)
+      throw PolicyError(sw + ": truncated: tensor " + name + " ends at byte " +
+                        std::to_string(e.end) + " of a " + std::to_string(data_size) +
+                        "-byte data section");
+    std::uint64_t count = 1;
+    for (int d : e.shape) {
+      if (d < 0) throw PolicyError(sw + ": tensor " + name + " has a negative dimension");
+      count *= static_cast<std::uint64_t>(d);
+    }
+    if (count * 4 != e.end - e.begin)
+      throw PolicyError(sw + ": tensor " + name + " holds " + std::to_string(e.end - e.begin) +
+                        " bytes, shape " + shape_str(e.shape) + " needs " +
+                        std::to_string(count * 4));
+    entries.emplace(name, std::move(e));
+  }
+  const std::string digest = sha256_hex(bytes);
+  if (digest != p.sha256)
+    throw PolicyError(sw + ": sha256 mismatch: manifest says " + p.sha256 + ", file is " + digest);
+
+  const char* data = bytes.data() + 8 + n;
+  for (int a = 0; a < n_agents; ++a) {
+    ActorWeights w;
+    w.config = p.config;
+    allocate_actor(w);
+    for (const auto& spec : actor_tensor_specs(p.config)) {
+      const std::string full = "agents." + std::to_string(a) + "." + spec.name;
+      const auto it = entries.find(full);
+      if (it == entries.end()) throw PolicyError(sw + ": missing tensor " + full);
+      if (it->second.shape != spec.shape)
+        throw PolicyError(sw + ": tensor " + full + " has shape " + shape_str(it->second.shape) +
+                          ", the architecture needs " + shape_str(spec.shape));
+      float* dst = actor_tensor_data(w, spec.name);
+      // safetensors data is little-endian; this build targets little-endian machines.
+      std::memcpy(dst, data + it->second.begin, it->second.end - it->second.begin);
+    }
+    p.agents.push_back(std::make_shared<const ActorWeights>(std::move(w)));
+  }
+
+  // Test vectors: the engine must reproduce the trainer's logits.
+  const json vectors = get<json>(m, "test_vectors", where);
+  if (!vectors.is_array() || vectors.empty())
+    throw PolicyError(where + ": test_vectors must be a non-empty array");
+  std::vector<ActorNetwork> nets;
+  for (const auto& w : p.agents) nets.emplace_back(w);
+  for (std::size_t v = 0; v < vectors.size(); ++v) {
+    const std::string at = where + " test vector " + std::to_string(v);
+    const int a = get<int>(vectors[v], "agent", at);
+    if (a < 0 || a >= n_agents) throw PolicyError(at + ": unknown agent");
+    const auto rows = get<std::vector<std::vector<float>>>(vectors[v], "tokens", at);
+    const auto ref = get<std::vector<float>>(vectors[v], "logits", at);
+    if (rows.empty() || static_cast<int>(ref.size()) != p.config.actions)
+      throw PolicyError(at + ": needs at least one token and one logit per action");
+    TokenMatrix tok(static_cast<Eigen::Index>(rows.size()), p.config.features);
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      if (static_cast<int>(rows[r].size()) != p.config.features)
+        throw PolicyError(at + ": token " + std::to_string(r) + " has the wrong width");
+      for (int c = 0; c < p.config.features; ++c)
+        tok(static_cast<Eigen::Index>(r), c) = rows[r][static_cast<std::size_t>(c)];
+    }
+    VecF out;
+    nets[static_cast<std::size_t>(a)].logits(tok, out);
+    float worst = 0.0f, scale = 1.0f;
+    for (int i = 0; i < p.config.actions; ++i) {
+      worst = std::max(worst, std::abs(out[i] - ref[static_cast<std::size_t>(i)]));
+      scale = std::max(scale, std::abs(ref[static_cast<std::size_t>(i)]));
+    }
+    if (!(worst <= kTestVectorRelTol * scale))
+      throw PolicyError(at + " disagrees with the engine: max |logit difference| " +
+                        std::to_string(worst) + " > " + std::to_string(kTestVectorRelTol * scale));
+  }
+  m.erase("test_vectors");
+  p.manifest = std::move(m);
+  return p;
+}
+
+PolicyRegistry PolicyRegistry::load_dir(const std::filesystem::path& dir) {
+  PolicyRegistry r;
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) return r;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    if (e.path().extension() != ".json") continue;
+    try {
+      r.add(load_policy(e.path()));
+    } catch (const std::exception& ex) {
+      r.errors_[e.path().filename().string()] = ex.what();
+    }
+  }
+  return r;
+}
+
+void PolicyRegistry::add(Policy p) {
+  const std::string name = p.name;
+  policies_[name] = std::make_shared<const Policy>(std::move(p));
+}
+
+const Policy* PolicyRegistry::find(const std::string& name) const {
+  const auto it = policies_.find(name);
+  return it == policies_.end() ? nullptr : it->second.get();
+}
+
+std::vector<std::string> PolicyRegistry::names() const {
+  std::vector<std::string> out;
+  for (const auto& [n, p] : policies_) out.push_back(n);
+  return out;
+}
+
+}  // namespace hetuav::api

@@ -1,0 +1,236 @@
+// Observation encoding, the Eigen actor against the independent NumPy reference (embedded as
+// test vectors by scripts/py/make_policy.py), the policy loader's refusals, and /v1/plan.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "hetuav/api/plan_json.hpp"
+#include "hetuav/api/policy_file.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const fs::path kDir = fs::path(HETUAV_TEST_POLICY_DIR);
+const fs::path kManifest = kDir / "testpol.json";
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+void spit(const fs::path& p, const std::string& s) {
+  std::ofstream out(p, std::ios::binary);
+  out << s;
+}
+
+TEST(Observation, TokensFollowTheDocumentedLayout) {
+  hetuav::SwarmState s;
+  s.area_m = 400;
+  s.uav_positions = {{100, 200}, {140, 170}};
+  s.coverage_m = {50, 80};
+  s.capacity = {4, 8};
+  s.gts = {{120, 220}};
+  s.eves = {{0, 0}};
+  hetuav::TokenMatrix t;
+  hetuav::encode_observation(s, 0, t);
+  ASSERT_EQ(t.rows(), 4);
+  ASSERT_EQ(t.cols(), 8);
+  // self: type 0, own position / D, coverage / D, capacity / 16
+  EXPECT_FLOAT_EQ(t(0, 0), 1);
+  EXPECT_FLOAT_EQ(t(0, 4), 0.25f);
+  EXPECT_FLOAT_EQ(t(0, 5), 0.5f);
+  EXPECT_FLOAT_EQ(t(0, 6), 0.125f);
+  EXPECT_FLOAT_EQ(t(0, 7), 0.25f);
+  // other UAV: (u_0 - u_1) / D = (-40, 30) / 400
+  EXPECT_FLOAT_EQ(t(1, 1), 1);
+  EXPECT_FLOAT_EQ(t(1, 4), -0.1f);
+  EXPECT_FLOAT_EQ(t(1, 5), 0.075f);
+  EXPECT_FLOAT_EQ(t(1, 6), 0.2f);
+  EXPECT_FLOAT_EQ(t(1, 7), 0.5f);
+  // GT and Eve: relative position, no attributes
+  EXPECT_FLOAT_EQ(t(2, 2), 1);
+  EXPECT_FLOAT_EQ(t(2, 4), -0.05f);
+  EXPECT_FLOAT_EQ(t(2, 6), 0);
+  EXPECT_FLOAT_EQ(t(3, 3), 1);
+  EXPECT_FLOAT_EQ(t(3, 4), 0.25f);
+}
+
+TEST(PolicyFile, LoadsAndReproducesTheNumpyReference) {
+  // The loader itself runs every embedded test vector (NumPy float64 forward pass) through the
+  // Eigen engine and refuses the file when any logit is off by more than 1e-4 relative.
+  const auto p = hetuav::api::load_policy(kManifest);
+  EXPECT_EQ(p.name, "testpol");
+  EXPECT_EQ(p.agents.size(), 4u);
+  EXPECT_EQ(p.sha256, hetuav::api::sha256_hex(slurp(kDir / "testpol.safetensors")));
+  EXPECT_EQ(p.config.actions, 25);
+}
+
+TEST(PolicyFile, Sha256MatchesKnownAnswers) {
+  EXPECT_EQ(hetuav::api::sha256_hex(""),
+            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(hetuav::api::sha256_hex("abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+}
+
+// Writes a corrupted copy (weights bytes and/or manifest edited) and returns the loader's error.
+std::string refusal(const std::function<void(std::string& weights, json& manifest)>& corrupt,
+                    bool fix_sha = true) {
+  const fs::path dir = fs::temp_directory_path() / "hetuav-policy-test";
+  fs::create_directories(dir);
+  std::string w = slurp(kDir / "testpol.safetensors");
+  json m = json::parse(slurp(kManifest));
+  corrupt(w, m);
+  if (fix_sha) m["sha256"] = hetuav::api::sha256_hex(w);
+  spit(dir / "bad.safetensors", w);
+  spit(dir / "bad.json", m.dump());
+  try {
+    hetuav::api::load_policy(dir / "bad.json");
+  } catch (const hetuav::api::PolicyError& e) {
+    return e.what();
+  }
+  return "accepted";
+}
+
+std::size_t header_end(const std::string& w) {
+  std::uint64_t n = 0;
+  for (int i = 7; i >= 0; --i)
+    n = (n << 8) | static_cast<unsigned char>(w[static_cast<std::size_t>(i)]);
+  return 8 + n;
+}
+
+TEST(PolicyFile, RefusesTruncatedFile) {
+  const auto msg = refusal([](std::string& w, json&) { w.resize(w.size() / 2); });
+  EXPECT_NE(msg.find("truncated"), std::string::npos) << msg;
+  const auto tiny = refusal([](std::string& w, json&) { w.resize(5); });
+  EXPECT_NE(tiny.find("truncated"), std::string::npos) << tiny;
+}
+
+TEST(PolicyFile, RefusesOversizedHeader) {
+  const auto msg = refusal([](std::string& w, json&) {
+    for (int i = 0; i < 8; ++i)
+      w[static_cast<std::size_t>(i)] = static_cast<char>(i < 6 ? 0xff : 0);
+  });
+  EXPECT_NE(msg.find("oversized header"), std::string::npos) << msg;
+}
+
+TEST(PolicyFile, RefusesWrongDtype) {
+  const auto msg = refusal([](std::string& w, json&) {
+    const auto at = w.find("\"F32\"");
+    w.replace(at, 5, "\"F16\"");
+  });
+  EXPECT_NE(msg.find("dtype 'F16', expected F32"), std::string::npos) << msg;
+}
+
+TEST(PolicyFile, RefusesMissingTensor) {
+  const auto msg = refusal([](std::string& w, json&) {
+    const auto at = w.find("agents.2.head.bias");
+    ASSERT_LT(at, header_end(w));
+    w.replace(at, 18, "agents.2.head.bia_");
+  });
+  EXPECT_NE(msg.find("missing tensor agents.2.head.bias"), std::string::npos) << msg;
+}
+
+TEST(PolicyFile, RefusesShapeMismatch) {
+  const auto msg = refusal([](std::string&, json& m) { m["architecture"]["feedforward"] = 128; });
+  EXPECT_NE(msg.find("has shape [256, 64], the architecture needs [128, 64]"), std::string::npos)
+      << msg;
+}
+
+TEST(PolicyFile, RefusesFailingTestVector) {
+  const auto msg = refusal([](std::string&, json& m) {
+    m["test_vectors"][1]["logits"][3] = m["test_vectors"][1]["logits"][3].get<double>() + 0.5;
+  });
+  EXPECT_NE(msg.find("test vector 1 disagrees"), std::string::npos) << msg;
+}
+
+TEST(PolicyFile, RefusesChecksumMismatch) {
+  const auto msg = refusal([](std::string& w, json&) { w[w.size() - 1] ^= 1; }, false);
+  EXPECT_NE(msg.find("sha256 mismatch"), std::string::npos) << msg;
+}
+
+json plan_request(const std::string& mode, int seed) {
+  json j = {{"policy", "testpol"}, {"area_m", 400}, {"mode", mode}, {"seed", seed}};
+  const double xs[4][2] = {{175, 175}, {225, 225}, {175, 225}, {225, 175}};
+  for (auto& x : xs)
+    j["uavs"].push_back({{"position_m", {x[0], x[1], 100}}, {"coverage_m", 50}, {"capacity", 5}});
+  for (int i = 0; i < 6; ++i) j["gts"].push_back({{"position_m", {30.0 * i, 100, 0}}});
+  j["eves"].push_back({{"position_m", {300, 20, 0}}});
+  return j;
+}
+
+TEST(Plan, GreedyIsDeterministicSamplingRepeatsProbabilitiesSumToOne) {
+  const auto reg = hetuav::api::PolicyRegistry::load_dir(kDir);
+  ASSERT_NE(reg.find("testpol"), nullptr);
+  auto run = [&](const std::string& mode, int seed) {
+    return hetuav::api::plan(reg, hetuav::api::parse_plan_request(plan_request(mode, seed)));
+  };
+  const json g1 = run("greedy", 1), g2 = run("greedy", 2);
+  ASSERT_EQ(g1["actions"].size(), 4u);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(g1["actions"][k]["action"], g2["actions"][k]["action"]);
+    const auto p = g1["actions"][k]["probabilities"].get<std::vector<double>>();
+    ASSERT_EQ(p.size(), 25u);
+    double sum = 0;
+    for (double v : p) sum += v;
+    EXPECT_NEAR(sum, 1.0, 1e-5);
+    const int a = g1["actions"][k]["action"];
+    EXPECT_EQ(a, std::max_element(p.begin(), p.end()) - p.begin());
+  }
+  EXPECT_EQ(run("sample", 7)["actions"], run("sample", 7)["actions"]);
+  int differ = 0;
+  for (int s = 0; s < 10; ++s)
+    differ += run("sample", s)["actions"] != run("sample", s + 100)["actions"];
+  EXPECT_GT(differ, 0);
+  EXPECT_EQ(g1["policy_sha256"], reg.find("testpol")->sha256);
+}
+
+TEST(Plan, ErrorsCarryCodeAndPointer) {
+  const auto reg = hetuav::api::PolicyRegistry::load_dir(kDir);
+  json j = plan_request("greedy", 1);
+  j["policy"] = "nope";
+  try {
+    hetuav::api::plan(reg, hetuav::api::parse_plan_request(j));
+    FAIL();
+  } catch (const hetuav::api::ApiError& e) {
+    EXPECT_EQ(e.code(), hetuav::api::ErrorCode::kUnknownPolicy);
+    EXPECT_EQ(e.status(), 404);
+  }
+  auto expect = [](json req, hetuav::api::ErrorCode code, const std::string& ptr) {
+    try {
+      hetuav::api::parse_plan_request(req);
+      ADD_FAILURE() << "accepted " << ptr;
+    } catch (const hetuav::api::ApiError& e) {
+      EXPECT_EQ(e.code(), code) << e.what();
+      EXPECT_EQ(e.pointer(), ptr) << e.what();
+    }
+  };
+  j = plan_request("greedy", 1);
+  j["mode"] = "random";
+  expect(j, hetuav::api::ErrorCode::kInvalidValue, "/mode");
+  j = plan_request("greedy", 1);
+  j["uavs"][2]["position_m"][0] = 401;
+  expect(j, hetuav::api::ErrorCode::kOutOfRange, "/uavs/2/position_m/0");
+  j = plan_request("greedy", 1);
+  j.erase("policy");
+  expect(j, hetuav::api::ErrorCode::kMissingField, "/policy");
+  j = plan_request("greedy", 1);
+  j["gts"][0]["pos"] = 1;
+  expect(j, hetuav::api::ErrorCode::kUnknownField, "/gts/0/pos");
+  // Four separate actors, three UAVs: refused, not silently remapped.
+  j = plan_request("greedy", 1);
+  j["uavs"].erase(3);
+  try {
+    hetuav::api::plan(reg, hetuav::api::parse_plan_request(j));
+    FAIL();
+  } catch (const hetuav::api::ApiError& e) {
+    EXPECT_EQ(e.code(), hetuav::api::ErrorCode::kInvalidValue);
+    EXPECT_EQ(e.pointer(), "/uavs");
+  }
+}
+
+}  // namespace
