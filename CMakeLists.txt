@@ -13,6 +13,18 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 option(HETUAV_BUILD_TESTS "Build the tests" ON)
 option(HETUAV_WERROR "Treat warnings as errors" OFF)
 option(HETUAV_BUILD_BENCH "Build the benchmarks (bench/)" OFF)
+# The binaries are built where they run (scripts/, Dockerfile), so by default they use AVX2/FMA
+# (x86-64-v3) when the build machine has them: policy inference is 2-3x faster. OFF for
+# portable builds. (Not -march=native: GCC 12's AVX-512 headers trip -Wmaybe-uninitialized.)
+option(HETUAV_NATIVE "Compile for x86-64-v3 when the build machine supports AVX2 and FMA" ON)
+set(HETUAV_ARCH_FLAGS "")
+if(HETUAV_NATIVE AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND EXISTS /proc/cpuinfo)
+  file(READ /proc/cpuinfo _cpuinfo)
+  if(_cpuinfo MATCHES " avx2 " AND _cpuinfo MATCHES " fma ")
+    set(HETUAV_ARCH_FLAGS -march=x86-64-v3)
+  endif()
+endif()
+message(STATUS "hetuav: architecture flags '${HETUAV_ARCH_FLAGS}'")
 
 # Warnings live on an interface target that every project target links (never global flags).
 add_library(hetuav_warnings INTERFACE)
@@ -20,6 +32,9 @@ target_compile_options(hetuav_warnings INTERFACE -Wall -Wextra -Wpedantic)
 if(HETUAV_WERROR)
   target_compile_options(hetuav_warnings INTERFACE -Werror)
 endif()
+# No FMA contraction of scalar code: scenarios and channels stay bit-identical with and without
+# the architecture flags (Eigen's explicit FMA kernels are unaffected).
+target_compile_options(hetuav_warnings INTERFACE ${HETUAV_ARCH_FLAGS} -ffp-contract=off)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)

@@ -166,38 +166,44 @@ void ActorNetwork::logits(const TokenMatrix& tokens, VecF& out) {
   auto x = x_.topRows(n);
   x.noalias() = tokens * w_->embed_w.transpose();
   x.rowwise() += w_->embed_b.transpose();
-  for (const auto& L : w_->layers) {
-    auto q = q_.topRows(n), k = k_.topRows(n), v = v_.topRows(n), o = o_.topRows(n);
-    q.noalias() = x * L.in_proj_w.topRows(d).transpose();
+  const int n_layers = static_cast<int>(w_->layers.size());
+  for (int li = 0; li < n_layers; ++li) {
+    const auto& L = w_->layers[static_cast<std::size_t>(li)];
+    // Only the self token (row 0) feeds the MLP, so the last layer computes queries, attention,
+    // output projection and feed-forward for row 0 alone (keys and values still use every row).
+    const int m = li + 1 == n_layers ? 1 : n;
+    auto xm = x.topRows(m);
+    auto q = q_.topRows(m), k = k_.topRows(n), v = v_.topRows(n), o = o_.topRows(m);
+    q.noalias() = xm * L.in_proj_w.topRows(d).transpose();
     q.rowwise() += L.in_proj_b.head(d).transpose();
     k.noalias() = x * L.in_proj_w.middleRows(d, d).transpose();
     k.rowwise() += L.in_proj_b.segment(d, d).transpose();
     v.noalias() = x * L.in_proj_w.bottomRows(d).transpose();
     v.rowwise() += L.in_proj_b.tail(d).transpose();
-    auto att = att_.topLeftCorner(n, n);
+    auto att = att_.topLeftCorner(m, n);
     for (int h = 0; h < H; ++h) {
       att.noalias() = (q.middleCols(h * hd, hd) * k.middleCols(h * hd, hd).transpose()) * scale;
-      for (int r = 0; r < n; ++r) {
+      for (int r = 0; r < m; ++r) {
         auto row = att.row(r);
-        const float m = row.maxCoeff();
-        row = (row.array() - m).exp().matrix();
+        const float mx = row.maxCoeff();
+        row = (row.array() - mx).exp().matrix();
         row /= row.sum();
       }
       o.middleCols(h * hd, hd).noalias() = att * v.middleCols(h * hd, hd);
     }
-    auto t = tmp_.topRows(n);
+    auto t = tmp_.topRows(m);
     t.noalias() = o * L.out_w.transpose();
     t.rowwise() += L.out_b.transpose();
-    x += t;
-    layer_norm(x, L.n1_w, L.n1_b);
-    auto ff = ff_.topRows(n);
-    ff.noalias() = x * L.lin1_w.transpose();
+    xm += t;
+    layer_norm(xm, L.n1_w, L.n1_b);
+    auto ff = ff_.topRows(m);
+    ff.noalias() = xm * L.lin1_w.transpose();
     ff.rowwise() += L.lin1_b.transpose();
     ff = ff.cwiseMax(0.0f);
     t.noalias() = ff * L.lin2_w.transpose();
     t.rowwise() += L.lin2_b.transpose();
-    x += t;
-    layer_norm(x, L.n2_w, L.n2_b);
+    xm += t;
+    layer_norm(xm, L.n2_w, L.n2_b);
   }
   // MLP on the self token.
   int width = d;
