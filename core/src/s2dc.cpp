@@ -66,6 +66,18 @@ Surrogate build_surrogate(const StepInputs& in) {
     nb.add_tangent(row, X, X.value(it), 1.0);
   };
 
+  // An Eve's rate bound: tangent(log2 U_e) - log2 X <= bound, X = Z_e (common) or Y_ej (private).
+  auto eve_row = [&](int k, int e, const Affine& X, int bound) {
+    const auto [y, lx] = log_slack(X);
+    QuadLogRow r;
+    tangent(r, T.eve_U(k, e));
+    r.logs.emplace_back(y, -1.0);
+    r.constant -= lx;
+    r.linear.emplace_back(bound, -1.0);
+    r.hi = 0.0;
+    nb.row(std::move(r));
+  };
+
   const int phi = nb.scalar(-nlp::kInf, nlp::kInf, 0.0);
   double phi_start = std::numeric_limits<double>::infinity();
   for (int k = 0; k < K; ++k) {
@@ -95,16 +107,7 @@ Surrogate build_surrogate(const StepInputs& in) {
         r.hi = 0.0;
         nb.row(std::move(r));
       }
-      for (int e : eves) {
-        const auto [yZ, lZ] = log_slack(T.eve_Z(k, e));
-        QuadLogRow r;
-        tangent(r, T.eve_U(k, e));
-        r.logs.emplace_back(yZ, -1.0);
-        r.constant -= lZ;
-        r.linear.emplace_back(tau, -1.0);
-        r.hi = 0.0;
-        nb.row(std::move(r));
-      }
+      for (int e : eves) eve_row(k, e, T.eve_Z(k, e), tau);
     }
 
     // Private parts: sigma >= tangent(log2 U_e) - log2 Y_ej per Eve, and the epigraph row
@@ -122,16 +125,7 @@ Surrogate build_surrogate(const StepInputs& in) {
         if (!eves.empty()) {
           sigma_start = ev.max_eve_private_rate(k, static_cast<std::size_t>(j));
           sigma = nb.scalar(0.0, nlp::kInf, sigma_start);
-          for (int e : eves) {
-            const auto [yY, lY] = log_slack(T.eve_Y(k, e, j));
-            QuadLogRow r;
-            tangent(r, T.eve_U(k, e));
-            r.logs.emplace_back(yY, -1.0);
-            r.constant -= lY;
-            r.linear.emplace_back(sigma, -1.0);
-            r.hi = 0.0;
-            nb.row(std::move(r));
-          }
+          for (int e : eves) eve_row(k, e, T.eve_Y(k, e, j), sigma);
         }
         const auto [yN, lN] = log_slack(T.gt_N(k, i));
         obj.logs.emplace_back(yN, -1.0);
