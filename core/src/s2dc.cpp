@@ -182,7 +182,7 @@ struct StartOutcome {
   Precoders best;                 // the best rank-one recovery along the way
   Evaluation best_ev;
   double best_residual = 0.0;
-  double mu = 0.0;  // penalty weight reached
+  double mu = 0.0;  // penalty weight of the next step
   bool converged = false;
   bool hit_deadline = false;
   int iterations = 0;
@@ -471,8 +471,9 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
   StartOutcome& o = outcomes[best];
   const int remaining = options_.max_iterations - o.iterations;
   if (!deadline_hit && !o.converged && remaining > 0) {
-    StartOutcome more = run_start(problem, np, o.it, options_, deadline, o.trace.start, remaining,
-                                  std::min(o.mu * options_.penalty_growth, options_.penalty_max));
+    // o.mu is already the weight of the next step (run_start grows it after every step).
+    StartOutcome more =
+        run_start(problem, np, o.it, options_, deadline, o.trace.start, remaining, o.mu);
     deadline_hit = more.hit_deadline;
     o.iterations += more.iterations;
     o.converged = more.converged;
