@@ -221,38 +221,36 @@ void add_streams(Affine& a, const PrecodingProblem& np, int kk, const CVec& h, i
 }
 }  // namespace
 
-Affine RsmaTerms::gt_N(int k, int i) const {
+namespace {
+// Node x listening to UAV k: 1 + k's private streams + every stream of the other UAVs that cover
+// x (channels[k'][x] and coverage[k'][x]); with_common adds k's common stream.
+Affine listening(const PrecodingProblem& np, const std::vector<std::vector<CVec>>& channels,
+                 const Coverage& cover, int k, int x, bool with_common) {
   Affine a;
-  const auto ui = static_cast<std::size_t>(i);
-  add_streams(a, np, k, np.channels.gt[static_cast<std::size_t>(k)][ui], 1);
+  const auto ux = static_cast<std::size_t>(x);
+  add_streams(a, np, k, channels[static_cast<std::size_t>(k)][ux], 1);
   for (int kk = 0; kk < np.uavs(); ++kk)
-    if (kk != k && np.gt_coverage[static_cast<std::size_t>(kk)][ui])
-      add_streams(a, np, kk, np.channels.gt[static_cast<std::size_t>(kk)][ui], 0);
+    if (kk != k && cover[static_cast<std::size_t>(kk)][ux])
+      add_streams(a, np, kk, channels[static_cast<std::size_t>(kk)][ux], 0);
+  if (with_common) a.terms.push_back({k, 0, 1.0, &channels[static_cast<std::size_t>(k)][ux]});
   return a;
+}
+}  // namespace
+
+Affine RsmaTerms::gt_N(int k, int i) const {
+  return listening(np, np.channels.gt, np.gt_coverage, k, i, false);
 }
 
 Affine RsmaTerms::gt_B(int k, int i) const {
-  Affine a = gt_N(k, i);
-  a.terms.push_back(
-      {k, 0, 1.0, &np.channels.gt[static_cast<std::size_t>(k)][static_cast<std::size_t>(i)]});
-  return a;
+  return listening(np, np.channels.gt, np.gt_coverage, k, i, true);
 }
 
 Affine RsmaTerms::eve_Z(int k, int e) const {
-  Affine a;
-  const auto ue = static_cast<std::size_t>(e);
-  add_streams(a, np, k, np.channels.eve[static_cast<std::size_t>(k)][ue], 1);
-  for (int kk = 0; kk < np.uavs(); ++kk)
-    if (kk != k && np.eve_coverage[static_cast<std::size_t>(kk)][ue])
-      add_streams(a, np, kk, np.channels.eve[static_cast<std::size_t>(kk)][ue], 0);
-  return a;
+  return listening(np, np.channels.eve, np.eve_coverage, k, e, false);
 }
 
 Affine RsmaTerms::eve_U(int k, int e) const {
-  Affine a = eve_Z(k, e);
-  a.terms.push_back(
-      {k, 0, 1.0, &np.channels.eve[static_cast<std::size_t>(k)][static_cast<std::size_t>(e)]});
-  return a;
+  return listening(np, np.channels.eve, np.eve_coverage, k, e, true);
 }
 
 NlpBuilder::NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector<bool>>& variable,

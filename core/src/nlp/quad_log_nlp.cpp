@@ -70,6 +70,7 @@ void QuadLogNlp::finalize() {
   jac_rows_.clear();
   jac_cols_.clear();
   row_jac_begin_.clear();
+  row_scalars_.clear();
   for (std::size_t r = 0; r < rows_.size(); ++r) {
     row_jac_begin_.push_back(static_cast<int>(jac_rows_.size()));
     for (const auto& [b, G] : rows_[r].quad)
@@ -77,7 +78,8 @@ void QuadLogNlp::finalize() {
         jac_rows_.push_back(static_cast<int>(r));
         jac_cols_.push_back(block_offset(b) + j);
       }
-    for (int v : scalar_vars(rows_[r])) {
+    row_scalars_.push_back(scalar_vars(rows_[r]));
+    for (int v : row_scalars_.back()) {
       jac_rows_.push_back(static_cast<int>(r));
       jac_cols_.push_back(scalar_index(v));
     }
@@ -199,8 +201,7 @@ void QuadLogNlp::jac_values(const double* x, double* values) {
       at += block_size_;
     }
     // Scalars in sorted order, linear and log parts merged.
-    const std::vector<int> vars = scalar_vars(row);
-    for (int v : vars) {
+    for (int v : row_scalars_[r]) {
       double d = 0.0;
       for (auto [i, a] : row.linear)
         if (i == v) d += a;

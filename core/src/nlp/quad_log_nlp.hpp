@@ -70,6 +70,7 @@ class QuadLogNlp final : public SmoothNlp {
   // Jacobian layout: for each row, the offsets of its entries.
   std::vector<int> jac_rows_, jac_cols_;
   std::vector<int> row_jac_begin_;
+  std::vector<std::vector<int>> row_scalars_;  // each row's scalars in Jacobian order
   // Hessian layout: per block and column the lower triangle of a 2M x 2M block, then log diagonals.
   std::vector<int> hess_rows_, hess_cols_;
   std::vector<int> log_vars_;      // scalars that appear inside a log (diagonal Hessian entries)
