@@ -43,10 +43,12 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 
 set(HETUAV_SCENARIOS_DIR ${PROJECT_SOURCE_DIR}/scenarios)
+set(HETUAV_POLICIES_DIR ${PROJECT_SOURCE_DIR}/policies)
 
 add_subdirectory(core)
 add_subdirectory(api)
 add_subdirectory(cli)
+add_subdirectory(server)
 if(HETUAV_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

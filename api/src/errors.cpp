@@ -18,7 +18,16 @@ const ErrorInfo& error_info(ErrorCode c) {
       {404, "unknown_scenario", "Unknown scenario"},
       {404, "unknown_policy", "Unknown policy"},
       {500, "internal", "Internal error"},
+      {404, "not_found", "No such route"},
+      {405, "method_not_allowed", "Method not allowed on this route"},
+      {411, "length_required", "A body needs a Content-Length"},
+      {413, "payload_too_large", "Request body too large"},
+      {415, "unsupported_media_type", "Unsupported media type or encoding"},
+      {503, "solver_saturated", "Every solver worker is busy"},
+      {503, "shutting_down", "The server is shutting down"},
+      {400, "bad_request", "Malformed HTTP request"},
   };
+  static_assert(sizeof table / sizeof table[0] == static_cast<int>(ErrorCode::kBadRequest) + 1);
   return table[static_cast<int>(c)];
 }
 

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <map>
+#include <utility>
 
 #include "hetuav/actions.hpp"
 #include "hetuav/api/json_reader.hpp"
@@ -32,7 +34,39 @@ std::vector<Vec2> read_nodes(const ObjectReader& r, std::string_view key, int ma
   return out;
 }
 
+// Each thread keeps one inference engine (workspaces) per actor it has run, so a request
+// allocates nothing for the network after the thread's first call. The cache holds the weights
+// it was built for (a reloaded policy gets new engines; old weights are released when the cache
+// is cleared at its size bound).
+ActorNetwork& network_for(const std::shared_ptr<const ActorWeights>& w) {
+  constexpr std::size_t kMaxCached = 256;
+  thread_local std::map<const ActorWeights*,
+                        std::pair<std::shared_ptr<const ActorWeights>, ActorNetwork>>
+      cache;
+  auto it = cache.find(w.get());
+  if (it != cache.end()) return it->second.second;
+  if (cache.size() >= kMaxCached) cache.clear();
+  return cache.emplace(w.get(), std::make_pair(w, ActorNetwork(w))).first->second.second;
+}
+
 }  // namespace
+
+json policies_json(const PolicyRegistry& registry) {
+  json list = json::array();
+  for (const auto& name : registry.names()) {
+    const Policy* p = registry.find(name);
+    if (!p) continue;
+    json m = p->manifest;
+    m["name"] = p->name;
+    m["version"] = p->version;
+    m["sha256"] = p->sha256;
+    m["scenario"] = p->scenario;
+    m["agents"] = static_cast<int>(p->agents.size());
+    m["uav_agent"] = p->uav_agent;
+    list.push_back(std::move(m));
+  }
+  return {{"policies", std::move(list)}};
+}
 
 PlanRequest parse_plan_request(const json& j, const RequestLimits& L) {
   ObjectReader r(j, "");
@@ -77,14 +111,14 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req) {
     }
   }
   const auto t0 = std::chrono::steady_clock::now();
-  std::vector<ActorNetwork> nets;
-  for (const auto& w : p->agents) nets.emplace_back(w);
+  std::vector<ActorNetwork*> nets;
+  for (const auto& w : p->agents) nets.push_back(&network_for(w));
   json actions = json::array();
   TokenMatrix tok;
   VecF logits, probs;
   for (int k = 0; k < K; ++k) {
     encode_observation(req.state, k, tok);
-    nets[static_cast<std::size_t>(agent[static_cast<std::size_t>(k)])].logits(tok, logits);
+    nets[static_cast<std::size_t>(agent[static_cast<std::size_t>(k)])]->logits(tok, logits);
     softmax(logits, probs);
     int a = 0;
     if (req.sample) {

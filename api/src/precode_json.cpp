@@ -93,13 +93,9 @@ json vector_json(const CVec& v) {
   return a;
 }
 
-}  // namespace
-
-PrecodeRequest parse_precode_request(const json& j, const RequestLimits& L) {
-  ObjectReader r(j, "");
-  r.allow_only({"antennas", "max_power_w", "noise_psd_dbm_hz", "bandwidth_hz", "noise_dbm", "uavs",
-                "gts", "eves", "channels", "channel_seed", "assignment", "warm_start", "options"});
-  PrecodeRequest req;
+// The problem members shared by /v1/precode and /v1/evaluate (everything but options, warm
+// start and precoders).
+PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, bool& channels_given) {
   ModelParams mp;
   mp.antennas = static_cast<int>(r.opt_integer("antennas", 1, L.max_antennas).value_or(2));
   const int M = mp.antennas;
@@ -155,7 +151,7 @@ PrecodeRequest parse_precode_request(const json& j, const RequestLimits& L) {
     ch.eve = E > 0 || cr.has("eve")
                  ? read_channel_list(cr.required("eve"), cr.at("eve"), K, E, M, L, "Eve")
                  : std::vector<std::vector<CVec>>(static_cast<std::size_t>(K));
-    req.channels_given = true;
+    channels_given = true;
     if (r.has("channel_seed"))
       throw ApiError(ErrorCode::kInvalidValue, "/channel_seed",
                      "channel_seed only applies when channels are omitted");
@@ -215,8 +211,20 @@ PrecodeRequest parse_precode_request(const json& j, const RequestLimits& L) {
   } else {
     served = greedy_association(gcov, caps, ch).served;
   }
-  req.problem = make_problem(mp, uav_list, positions, gts, eves, std::move(ch), std::move(served));
-  req.problem.noise_w = noise_w;
+  PrecodingProblem problem =
+      make_problem(mp, uav_list, positions, gts, eves, std::move(ch), std::move(served));
+  problem.noise_w = noise_w;
+  return problem;
+}
+
+}  // namespace
+
+PrecodeRequest parse_precode_request(const json& j, const RequestLimits& L) {
+  ObjectReader r(j, "");
+  r.allow_only({"antennas", "max_power_w", "noise_psd_dbm_hz", "bandwidth_hz", "noise_dbm", "uavs",
+                "gts", "eves", "channels", "channel_seed", "assignment", "warm_start", "options"});
+  PrecodeRequest req;
+  req.problem = read_problem(r, L, req.channels_given);
 
   // Options.
   if (const json* o = r.optional("options")) {
@@ -267,13 +275,11 @@ Precoders parse_precoders(const json& j, const std::string& ptr, const Precoding
   return out;
 }
 
-json precode_response(const PrecodeRequest& req, const PrecodeReport& rep) {
-  const PrecodingProblem& p = req.problem;
-  const Evaluation& ev = rep.evaluation;
-  json out;
-  out["status"] = std::string(to_string(rep.status));
-  out["method"] = rep.method;
-  out["message"] = rep.message;
+namespace {
+
+// The members precode and evaluate responses share: F, per-UAV precoders and use, per-GT rates.
+void write_evaluation(const PrecodingProblem& p, const Precoders& precoders, const Evaluation& ev,
+                      json& out) {
   out["objective_bps_hz"] = ev.objective;
   out["uavs"] = json::array();
   for (int k = 0; k < p.uavs(); ++k) {
@@ -282,9 +288,9 @@ json precode_response(const PrecodeRequest& req, const PrecodeReport& rep) {
     u["served_gts"] = p.served[uk];
     u["eves"] = p.eves_of(k);
     u["power_w"] = ev.uavs[uk].power_w;
-    u["common"] = vector_json(rep.precoders[uk].common);
+    u["common"] = vector_json(precoders[uk].common);
     u["private"] = json::array();
-    for (const auto& v : rep.precoders[uk].priv) u["private"].push_back(vector_json(v));
+    for (const auto& v : precoders[uk].priv) u["private"].push_back(vector_json(v));
     u["common_secrecy_bps_hz"] = ev.uavs[uk].common_secrecy;
     out["uavs"].push_back(u);
   }
@@ -297,6 +303,39 @@ json precode_response(const PrecodeRequest& req, const PrecodeReport& rep) {
     jg["secrecy_rate_bps_hz"] = g.secrecy;
     out["gts"].push_back(jg);
   }
+}
+
+}  // namespace
+
+EvaluateRequest parse_evaluate_request(const json& j, const RequestLimits& L) {
+  ObjectReader r(j, "");
+  r.allow_only({"antennas", "max_power_w", "noise_psd_dbm_hz", "bandwidth_hz", "noise_dbm", "uavs",
+                "gts", "eves", "channels", "channel_seed", "assignment", "precoders"});
+  EvaluateRequest req;
+  req.problem = read_problem(r, L, req.channels_given);
+  req.precoders = parse_precoders(r.required("precoders"), r.at("precoders"), req.problem, L);
+  return req;
+}
+
+json evaluate_response(const EvaluateRequest& req) {
+  const Evaluation ev = evaluate(req.problem, req.precoders);
+  json out;
+  write_evaluation(req.problem, req.precoders, ev, out);
+  out["sum_secrecy_bps_hz"] = ev.sum_secrecy;
+  out["served"] = ev.served;
+  out["power_violation"] = ev.power_violation;
+  out["common_violation_bps_hz"] = ev.common_violation;
+  out["feasible"] = ev.power_violation <= 1e-9 && ev.common_constraint_ok();
+  out["channels_generated"] = !req.channels_given;
+  return out;
+}
+
+json precode_response(const PrecodeRequest& req, const PrecodeReport& rep) {
+  json out;
+  out["status"] = std::string(to_string(rep.status));
+  out["method"] = rep.method;
+  out["message"] = rep.message;
+  write_evaluation(req.problem, rep.precoders, rep.evaluation, out);
   out["solver"] = {{"iterations", rep.iterations},
                    {"rank_one_residual", rep.rank_one_residual},
                    {"solve_ms", rep.solve_ms},

@@ -80,7 +80,11 @@ TEST(PolicyFile, Sha256MatchesKnownAnswers) {
 // Writes a corrupted copy (weights bytes and/or manifest edited) and returns the loader's error.
 std::string refusal(const std::function<void(std::string& weights, json& manifest)>& corrupt,
                     bool fix_sha = true) {
-  const fs::path dir = fs::temp_directory_path() / "hetuav-policy-test";
+  // One directory per test: ctest runs the tests of this file as parallel processes.
+  const fs::path dir =
+      fs::temp_directory_path() /
+      ("hetuav-policy-test-" +
+       std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
   fs::create_directories(dir);
   std::string w = slurp(kDir / "testpol.safetensors");
   json m = json::parse(slurp(kManifest));

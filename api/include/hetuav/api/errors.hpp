@@ -21,6 +21,15 @@ enum class ErrorCode {
   kUnknownScenario,    ///< 404 no scenario of that name
   kUnknownPolicy,      ///< 404 no policy of that name
   kInternal,           ///< 500 a bug: never expected
+  // Transport-level errors of the service (never raised by the request parsers).
+  kNotFound,              ///< 404 no such route
+  kMethodNotAllowed,      ///< 405 the route exists, the method does not
+  kLengthRequired,        ///< 411 a body without Content-Length (or chunked)
+  kPayloadTooLarge,       ///< 413 Content-Length over the server's body limit
+  kUnsupportedMediaType,  ///< 415 not application/json, or a Content-Encoding
+  kSaturated,             ///< 503 every solver worker busy and the queue full (Retry-After)
+  kShuttingDown,          ///< 503 the server is draining (Retry-After)
+  kBadRequest,            ///< 400 an HTTP-level malformed request (request line, headers)
 };
 
 struct ErrorInfo {

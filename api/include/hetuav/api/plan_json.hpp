@@ -25,4 +25,8 @@ PlanRequest parse_plan_request(const nlohmann::json& j, const RequestLimits& lim
 /// Throws ApiError(kUnknownPolicy) or ApiError(kInvalidValue) for a UAV-count mismatch.
 nlohmann::json plan(const PolicyRegistry& registry, const PlanRequest& request);
 
+/// GET /v1/policies: every loaded policy's manifest (name, version, sha256, architecture, action
+/// encoding, observation layout, agents and uav_agent, scenario, recipe; no test vectors).
+nlohmann::json policies_json(const PolicyRegistry& registry);
+
 }  // namespace hetuav::api

@@ -46,6 +46,17 @@ nlohmann::json precode_response(const PrecodeRequest& request, const PrecodeRepo
 Precoders parse_precoders(const nlohmann::json& j, const std::string& pointer,
                           const PrecodingProblem& problem, const RequestLimits& limits);
 
+/// POST /v1/evaluate: the problem members of a precode request plus caller-given precoders
+/// (`precoders`: the shapes of the precode response's `uavs`).
+struct EvaluateRequest {
+  PrecodingProblem problem;
+  Precoders precoders;
+  bool channels_given = false;
+};
+EvaluateRequest parse_evaluate_request(const nlohmann::json& j, const RequestLimits& limits = {});
+/// Rates, F, power use and constraint checks of the given precoders.
+nlohmann::json evaluate_response(const EvaluateRequest& request);
+
 /// An RFC 9457 problem body for an error.
 nlohmann::json problem_json(const ApiError& e);
 

@@ -1,0 +1,50 @@
+// Admission control for the Ipopt-based solves: at most `workers` run at once, at most `queue`
+// wait (each for a bounded time); anything beyond is refused at once so the caller can answer
+// 503 + Retry-After instead of queueing without bound.
+#pragma once
+
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+
+namespace hetuav::server {
+
+class SolverGate {
+ public:
+  using Clock = std::chrono::steady_clock;
+  enum class Admit { kAdmitted, kQueueFull, kTimedOut };
+
+  SolverGate(int workers, int queue) : workers_(workers), queue_(queue) {}
+
+  /// Takes a worker slot, waiting until `until` if none is free and the queue has room.
+  Admit enter(Clock::time_point until);
+  /// Returns the slot taken by a successful enter().
+  void leave();
+
+  int active() const;
+  int queued() const;
+  /// Mean wall time of recent solves (exponential average), seconds; 0 before the first one.
+  double mean_solve_seconds() const;
+  void record_solve(double seconds);
+
+  /// Holds a slot for a scope.
+  class Slot {
+   public:
+    explicit Slot(SolverGate& g) : g_(&g) {}
+    ~Slot() { g_->leave(); }
+    Slot(const Slot&) = delete;
+    Slot& operator=(const Slot&) = delete;
+
+   private:
+    SolverGate* g_;
+  };
+
+ private:
+  const int workers_, queue_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  int active_ = 0, queued_ = 0;
+  double mean_solve_s_ = 0.0;
+};
+
+}  // namespace hetuav::server

@@ -1,0 +1,568 @@
+"""Service tests: the real hetuav-server binary, every route, every error class (code and
+pointer pinned), body-limit bypasses, concurrency, overload, drain and reload. Every response
+is checked against openapi.yaml (harness.CONTRACT)."""
+import concurrent.futures as cf
+import copy
+import json
+import os
+import shutil
+import signal
+import tempfile
+import threading
+import time
+import unittest
+
+from harness import CONTRACT, POLICY_DIR, SCENARIOS_DIR, Server
+
+SMALL = {
+    "uavs": [{"position_m": [100, 100, 100], "coverage_m": 60, "capacity": 2},
+             {"position_m": [160, 100, 100], "coverage_m": 60, "capacity": 1}],
+    "gts": [{"position_m": [110, 100, 0]}, {"position_m": [90, 120, 0]}, {"position_m": [170, 90, 0]}],
+    "eves": [{"position_m": [130, 100, 0]}],
+    "channel_seed": 4,
+}
+
+GIVEN = {
+    "antennas": 2, "max_power_w": 35.0, "noise_psd_dbm_hz": -170.0, "bandwidth_hz": 1.0e6,
+    "uavs": [{"position_m": [175, 175, 100], "coverage_m": 50, "capacity": 5}],
+    "gts": [{"position_m": [160, 170, 0]}],
+    "eves": [{"position_m": [300, 20, 0]}],
+    "channels": {"gt": [[[[1e-5, 2e-6], [3e-6, -1e-6]]]], "eve": [[[[1e-7, 0], [0, 1e-7]]]]},
+    "assignment": [[0]],
+    "options": {"method": "s2dc", "max_iterations": 30, "tolerance": 1e-4, "deadline_ms": 2000},
+}
+
+
+def scenario_request(name, **extra):
+    with open(os.path.join(SCENARIOS_DIR, name + ".json"), encoding="utf-8") as f:
+        s = json.load(f)
+    req = {"antennas": s["params"]["antennas"], "uavs": s["uavs"], "gts": s["gts"],
+           "eves": s["eves"], "channel_seed": 30}
+    req.update(extra)
+    return req
+
+
+def plan_request(**extra):
+    with open(os.path.join(SCENARIOS_DIR, "paper-4uav.json"), encoding="utf-8") as f:
+        s = json.load(f)
+    req = {"policy": "testpol", "area_m": s["params"]["area_m"], "uavs": s["uavs"],
+           "gts": s["gts"], "eves": s["eves"], "mode": "greedy", "seed": 1}
+    req.update(extra)
+    return req
+
+
+def without_timing(resp_json):
+    j = copy.deepcopy(resp_json)
+    j["solver"].pop("solve_ms", None)
+    return j
+
+
+class ServiceTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.srv = Server("--solver-workers", "1", "--solver-queue", "8", "--http-threads", "24",
+                         "--max-queue-wait-ms", "60000", "--max-deadline-ms", "60000")
+
+    @classmethod
+    def tearDownClass(cls):
+        code = cls.srv.stop()
+        assert code == 0, f"server exited {code}"
+
+    def problem(self, resp, status, code, pointer=None):
+        self.assertEqual(resp.status, status, resp.body)
+        self.assertEqual(resp.content_type, "application/problem+json")
+        j = resp.json()
+        self.assertEqual(j["code"], code, j)
+        self.assertEqual(j["status"], status)
+        self.assertTrue(j["type"].endswith(code.replace("_", "-")))
+        if pointer is not None:
+            self.assertEqual(j.get("pointer"), pointer, j)
+        return j
+
+    # ---- routes --------------------------------------------------------------------------
+    def test_health_ready_metrics(self):
+        self.assertEqual(self.srv.get("/livez").json(), {"status": "ok"})
+        r = self.srv.get("/readyz").json()
+        self.assertEqual(r["status"], "ready")
+        self.assertEqual(r["policies"], 1)
+        m = self.srv.get("/metrics")
+        self.assertEqual(m.status, 200)
+        self.assertTrue(m.content_type.startswith("text/plain"))
+        text = m.body.decode()
+        for name in ["hetuav_http_requests_total", "hetuav_http_request_duration_seconds_bucket",
+                     "hetuav_solves_in_flight", "hetuav_solves_queued", "hetuav_inference_seconds",
+                     "hetuav_rejections_total", "hetuav_ready 1", "hetuav_policies_loaded 1"]:
+            self.assertIn(name, text)
+        self.assertIn('hetuav_http_requests_total{route="/livez",code="200"}', text)
+
+    def test_head_is_served(self):
+        r = self.srv.request("HEAD", "/livez", check=False)
+        self.assertEqual(r.status, 200)
+        self.assertEqual(r.body, b"")
+
+    def test_request_id_echoed_or_generated(self):
+        r = self.srv.get("/livez", headers={"X-Request-Id": "sim-42.slot-7"})
+        self.assertEqual(r.headers["x-request-id"], "sim-42.slot-7")
+        r = self.srv.get("/livez", headers={"X-Request-Id": "bad id with spaces"})
+        self.assertRegex(r.headers["x-request-id"], r"^[0-9a-f]{16}$")
+        r = self.srv.get("/livez")
+        self.assertRegex(r.headers["x-request-id"], r"^[0-9a-f]{16}$")
+
+    def test_policies_and_scenarios(self):
+        p = self.srv.get("/v1/policies").json()["policies"]
+        self.assertEqual([x["name"] for x in p], ["testpol"])
+        self.assertEqual(p[0]["agents"], 4)
+        self.assertNotIn("test_vectors", p[0])
+        names = [s["name"] for s in self.srv.get("/v1/scenarios").json()["scenarios"]]
+        self.assertIn("paper-4uav", names)
+        s = self.srv.get("/v1/scenarios/paper-4uav").json()
+        self.assertEqual(len(s["uavs"]), 4)
+        self.problem(self.srv.get("/v1/scenarios/nope"), 404, "unknown_scenario")
+
+    def test_precode_every_method(self):
+        for method in ["s2dc", "mrt", "zf", "direct"]:
+            r = self.srv.post("/v1/precode", {**SMALL, "options": {"method": method}})
+            self.assertEqual(r.status, 200, r.body)
+            j = r.json()
+            self.assertEqual(j["method"], method)
+            self.assertIn(j["status"], ["converged", "max_iterations"])
+            self.assertGreater(j["objective_bps_hz"], 0.0)
+            self.assertEqual(len(j["uavs"]), 2)
+            for u in j["uavs"]:
+                self.assertLessEqual(u["power_w"], 35.0 * (1 + 1e-6))
+                self.assertEqual(len(u["private"]), len(u["served_gts"]))
+        # S2DC is at least the matched filter on this instance.
+        f = {m: self.srv.post("/v1/precode", {**SMALL, "options": {"method": m}}).json()["objective_bps_hz"]
+             for m in ["s2dc", "mrt"]}
+        self.assertGreaterEqual(f["s2dc"], f["mrt"] * (1 - 1e-9))
+
+    def test_precode_given_channels_and_warm_start(self):
+        r = self.srv.post("/v1/precode", GIVEN).json()
+        self.assertFalse(r["channels_generated"])
+        warm = {**GIVEN, "warm_start": {"uavs": [{"common": u["common"], "private": u["private"]}
+                                                 for u in r["uavs"]]}}
+        w = self.srv.post("/v1/precode", warm).json()
+        self.assertGreaterEqual(w["objective_bps_hz"], r["objective_bps_hz"] * (1 - 1e-6))
+
+    def test_precode_no_served_gts(self):
+        req = copy.deepcopy(SMALL)
+        req["gts"] = [{"position_m": [390, 390, 0]}]
+        j = self.srv.post("/v1/precode", req).json()
+        self.assertEqual(j["status"], "no_served_gts")
+        self.assertEqual(j["objective_bps_hz"], 0.0)
+        self.assertIsNone(j["gts"][0]["uav"])
+
+    def test_precode_deadline_returns_best_iterate(self):
+        req = scenario_request("paper-4uav", options={"deadline_ms": 1})
+        r = self.srv.post("/v1/precode", req)
+        self.assertEqual(r.status, 200, r.body)
+        j = r.json()
+        self.assertEqual(j["status"], "deadline")
+        for u in j["uavs"]:
+            self.assertLessEqual(u["power_w"], 35.0 * (1 + 1e-6))
+
+    def test_evaluate_reproduces_precode_objective(self):
+        pre = self.srv.post("/v1/precode", SMALL).json()
+        ev_req = {**SMALL, "precoders": [{"common": u["common"], "private": u["private"]}
+                                          for u in pre["uavs"]]}
+        ev = self.srv.post("/v1/evaluate", ev_req).json()
+        self.assertAlmostEqual(ev["objective_bps_hz"], pre["objective_bps_hz"], delta=1e-9)
+        self.assertTrue(ev["feasible"])
+        # Twice the amplitude = 4x the power: infeasible, and reported so.
+        big = copy.deepcopy(ev_req)
+        for p in big["precoders"]:
+            p["common"] = [[2 * a, 2 * b] for a, b in p["common"]]
+            p["private"] = [[[2 * a, 2 * b] for a, b in v] for v in p["private"]]
+        ev2 = self.srv.post("/v1/evaluate", big).json()
+        self.assertFalse(ev2["feasible"])
+        self.assertGreater(ev2["power_violation"], 2.9)
+        bad = copy.deepcopy(ev_req)
+        bad["precoders"][1]["private"] = []
+        self.problem(self.srv.post("/v1/evaluate", bad), 400, "invalid_dimension", "/precoders/1/private")
+        self.problem(self.srv.post("/v1/evaluate", SMALL), 400, "missing_field", "/precoders")
+
+    def test_plan_greedy_and_sample(self):
+        j = self.srv.post("/v1/plan", plan_request()).json()
+        self.assertEqual(j["policy"], "testpol")
+        self.assertEqual(len(j["actions"]), 4)
+        for a in j["actions"]:
+            probs = a["probabilities"]
+            self.assertEqual(len(probs), 25)
+            self.assertAlmostEqual(sum(probs), 1.0, delta=1e-5)
+            self.assertEqual(a["action"], max(range(25), key=lambda i: probs[i]))
+        s1 = self.srv.post("/v1/plan", plan_request(mode="sample", seed=9)).json()
+        s2 = self.srv.post("/v1/plan", plan_request(mode="sample", seed=9)).json()
+        self.assertEqual([a["action"] for a in s1["actions"]], [a["action"] for a in s2["actions"]])
+        self.problem(self.srv.post("/v1/plan", plan_request(policy="nope")), 404, "unknown_policy", "/policy")
+        self.problem(self.srv.post("/v1/plan", plan_request(mode="best")), 400, "invalid_value", "/mode")
+
+    # ---- one test per bad-input class (code and pointer pinned) ---------------------------
+    def test_bad_inputs(self):
+        def with_(path, value):
+            req = copy.deepcopy(SMALL)
+            node = req
+            for key in path[:-1]:
+                node = node[key]
+            if value is KeyError:
+                del node[path[-1]]
+            else:
+                node[path[-1]] = value
+            return req
+
+        cases = [
+            ("missing field", with_(["uavs"], KeyError), "missing_field", "/uavs"),
+            ("unknown field", {**SMALL, "antenas": 2}, "unknown_field", "/antenas"),
+            ("wrong type", with_(["uavs", 0, "coverage_m"], "60"), "invalid_type", "/uavs/0/coverage_m"),
+            ("negative power", {**SMALL, "max_power_w": -1}, "out_of_range", "/max_power_w"),
+            ("zero power", {**SMALL, "max_power_w": 0}, "out_of_range", "/max_power_w"),
+            ("antennas 0", {**SMALL, "antennas": 0}, "out_of_range", "/antennas"),
+            ("antennas 65", {**SMALL, "antennas": 65}, "out_of_range", "/antennas"),
+            ("fractional antennas", {**SMALL, "antennas": 2.5}, "invalid_type", "/antennas"),
+            ("negative capacity", with_(["uavs", 1, "capacity"], -1), "out_of_range", "/uavs/1/capacity"),
+            ("position outside box", with_(["gts", 2, "position_m"], [1e9, 0, 0]), "out_of_range",
+             "/gts/2/position_m/0"),
+            ("position of 2", with_(["eves", 0, "position_m"], [1, 2]), "invalid_dimension",
+             "/eves/0/position_m"),
+            ("too many UAVs", {**SMALL, "uavs": SMALL["uavs"] * 33}, "too_many", "/uavs"),
+            ("too many Eves", {**SMALL, "eves": [{"position_m": [1, 1, 0]}] * 257}, "too_many", "/eves"),
+            ("assignment over capacity", {**SMALL, "assignment": [[0, 1], [1, 2]]}, "invalid_assignment", None),
+            ("assignment out of coverage", {**SMALL, "assignment": [[2], []]}, "invalid_assignment", None),
+            ("unknown method", {**SMALL, "options": {"method": "sdp"}}, "invalid_value", "/options/method"),
+            ("deadline 0", {**SMALL, "options": {"deadline_ms": 0}}, "out_of_range", "/options/deadline_ms"),
+            ("channels wrong M", {**GIVEN, "channels": {"gt": [[[[1, 0], [0, 0], [0, 0]]]],
+                                                        "eve": GIVEN["channels"]["eve"]}},
+             "invalid_dimension", "/channels/gt/0/0"),
+            ("channels wrong GT count", {**GIVEN, "channels": {"gt": [[]], "eve": GIVEN["channels"]["eve"]}},
+             "invalid_dimension", "/channels/gt/0"),
+            ("channel_seed with channels", {**GIVEN, "channel_seed": 3}, "invalid_value", "/channel_seed"),
+            ("warm start shape", {**SMALL, "warm_start": {"uavs": [{"common": [[0, 0], [0, 0]], "private": []}]}},
+             "invalid_dimension", "/warm_start/uavs"),
+        ]
+        for name, body, code, pointer in cases:
+            with self.subTest(name):
+                j = self.problem(self.srv.post("/v1/precode", body), 400, code, pointer)
+                self.assertTrue(j["detail"])
+        # The assignment cases point into the assignment.
+        j = self.srv.post("/v1/precode", {**SMALL, "assignment": [[0, 1], [1, 2]]}).json()
+        self.assertTrue(j["pointer"].startswith("/assignment"), j)
+
+    def test_malformed_bodies(self):
+        h = {"Content-Type": "application/json"}
+        self.problem(self.srv.post("/v1/precode", "{", headers=h), 400, "invalid_json")
+        self.problem(self.srv.post("/v1/precode", "", headers=h), 400, "invalid_json")
+        j = self.problem(self.srv.post("/v1/precode", "[1,2]", headers=h), 400, "invalid_type")
+        self.assertNotIn("pointer", j)  # the whole document
+        big = json.dumps(SMALL).replace('"coverage_m": 60', '"coverage_m": 1e400', 1)
+        r = self.srv.post("/v1/precode", big, headers=h)
+        self.assertEqual(r.status, 400)
+        self.assertIn(r.json()["code"], ["out_of_range", "invalid_json"])
+        self.problem(self.srv.post("/v1/precode", json.dumps(SMALL).replace("60", "NaN", 1), headers=h),
+                     400, "invalid_json")
+        self.problem(self.srv.post("/v1/precode", json.dumps(SMALL).replace("60", "Infinity", 1), headers=h),
+                     400, "invalid_json")
+        bad_utf8 = json.dumps({**SMALL, "options": {"method": "XX"}}).encode().replace(b"XX", b"\xff\xfe")
+        self.problem(self.srv.post("/v1/precode", bad_utf8, headers=h), 400, "invalid_json")
+        bad_utf8_key = json.dumps({**SMALL, "XX": 1}).encode().replace(b"XX", b"\xc3\x28")
+        self.problem(self.srv.post("/v1/precode", bad_utf8_key, headers=h), 400, "invalid_json")
+        deep = "[" * 100000 + "]" * 100000
+        r = self.srv.post("/v1/precode", deep, headers=h)
+        self.assertEqual(r.status, 400)
+
+    def test_content_type_and_encoding(self):
+        body = json.dumps(SMALL)
+        self.problem(self.srv.post("/v1/precode", body, headers={"Content-Type": "text/plain"}),
+                     415, "unsupported_media_type")
+        self.problem(self.srv.post("/v1/precode", body), 415, "unsupported_media_type")
+        self.problem(self.srv.post("/v1/precode", body, headers={"Content-Type": "application/json; charset=latin-1"}),
+                     415, "unsupported_media_type")
+        ok = self.srv.post("/v1/precode", {**SMALL, "options": {"method": "mrt"}},
+                           headers={"Content-Type": "application/json; charset=UTF-8"})
+        self.assertEqual(ok.status, 200)
+        import gzip
+        gz = gzip.compress(body.encode())
+        self.problem(self.srv.post("/v1/precode", gz, headers={"Content-Type": "application/json",
+                                                                "Content-Encoding": "gzip"}),
+                     415, "unsupported_media_type")
+
+    def test_body_limit_bypasses(self):
+        # Chunked: refused before the body is read, connection closed.
+        chunked = (b"POST /v1/precode HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                   b"Transfer-Encoding: chunked\r\n\r\n5\r\n{\"a\":\r\n")
+        r = self.srv.raw(chunked)
+        self.problem(r, 411, "length_required")
+        self.assertEqual(r.headers.get("connection"), "close")
+        # No Content-Length at all.
+        r = self.srv.raw(b"POST /v1/precode HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\r\n{}")
+        self.problem(r, 411, "length_required")
+        # A huge declared length: 413 at once, without waiting for (or reading) the body.
+        t0 = time.time()
+        r = self.srv.raw(b"POST /v1/precode HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                         b"Content-Length: 999999999999\r\n\r\n{")
+        self.problem(r, 413, "payload_too_large")
+        self.assertLess(time.time() - t0, 2.0)
+        self.assertEqual(r.headers.get("connection"), "close")
+        # Over the limit by one byte (default limit 8 MiB).
+        r = self.srv.raw(b"POST /v1/precode HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                         b"Content-Length: 8388609\r\n\r\n")
+        self.problem(r, 413, "payload_too_large")
+        # gzip-encoded body with a small length: refused (it would inflate past the limit).
+        r = self.srv.raw(b"POST /v1/precode HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                         b"Content-Encoding: gzip\r\nContent-Length: 3\r\n\r\nabc")
+        self.problem(r, 415, "unsupported_media_type")
+        # A bad Content-Length.
+        r = self.srv.raw(b"POST /v1/precode HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                         b"Content-Length: -5\r\n\r\n")
+        self.assertEqual(r.status, 400)
+        # The server is still fine.
+        self.assertEqual(self.srv.get("/livez").status, 200)
+
+    def test_unknown_route_and_method(self):
+        self.problem(self.srv.get("/v2/precode"), 404, "not_found")
+        r = self.srv.get("/v1/precode")
+        self.problem(r, 405, "method_not_allowed")
+        self.assertEqual(r.headers["allow"], "POST")
+        r = self.srv.post("/v1/policies", {})
+        self.problem(r, 405, "method_not_allowed")
+        self.assertEqual(r.headers["allow"], "GET, HEAD")
+        r = self.srv.raw(b"GARBAGE\r\n\r\n", check=False)
+        self.assertEqual(r.status, 400)
+
+    # ---- concurrency ---------------------------------------------------------------------
+    def test_concurrent_precode_equals_serial(self):
+        reqs = []
+        for seed in (0, 3):
+            r = copy.deepcopy(SMALL)
+            r["channel_seed"] = seed
+            reqs.append(r)
+        reqs.append({**SMALL, "options": {"method": "direct"}})
+        serial = [without_timing(self.srv.post("/v1/precode", r).json()) for r in reqs]
+        n = 2 * len(reqs)
+        with cf.ThreadPoolExecutor(n) as ex:
+            futs = [ex.submit(self.srv.post, "/v1/precode", reqs[i % len(reqs)]) for i in range(n)]
+            results = [f.result() for f in futs]
+        for i, r in enumerate(results):
+            self.assertEqual(r.status, 200, r.body)
+            self.assertEqual(without_timing(r.json()), serial[i % len(reqs)])
+
+
+class OverloadTest(unittest.TestCase):
+    """More concurrent solves than workers + queue: the excess gets 503 + Retry-After quickly,
+    the admitted ones succeed, health and metrics stay responsive."""
+
+    def test_overload(self):
+        srv = Server("--solver-workers", "1", "--solver-queue", "1", "--http-threads", "16",
+                     "--max-queue-wait-ms", "60000", "--no-access-log")
+        try:
+            heavy = copy.deepcopy(SMALL)  # about a second of S2DC; the wait cap is 5 s
+            heavy["channel_seed"] = 0
+            results = []
+            lock = threading.Lock()
+
+            def one():
+                t0 = time.time()
+                r = srv.post("/v1/precode", heavy, timeout=60)
+                with lock:
+                    results.append((r, time.time() - t0))
+
+            threads = [threading.Thread(target=one) for _ in range(8)]
+            for t in threads:
+                t.start()
+                time.sleep(0.02)
+            probe_worst = 0.0
+            while any(t.is_alive() for t in threads):
+                for path in ["/livez", "/metrics"]:
+                    t0 = time.time()
+                    self.assertEqual(srv.get(path).status, 200)
+                    probe_worst = max(probe_worst, time.time() - t0)
+                time.sleep(0.05)
+            for t in threads:
+                t.join()
+            ok = [r for r, _ in results if r.status == 200]
+            rejected = [(r, dt) for r, dt in results if r.status == 503]
+            self.assertEqual(len(ok) + len(rejected), 8, [r.status for r, _ in results])
+            self.assertGreaterEqual(len(ok), 2)  # the running one and the queued one
+            self.assertGreaterEqual(len(rejected), 5)
+            for r, dt in rejected:
+                self.assertEqual(r.json()["code"], "solver_saturated")
+                self.assertGreaterEqual(int(r.headers["retry-after"]), 1)
+                self.assertLess(dt, 0.5)  # refused at once, not queued (target: 50 ms)
+            self.assertLess(probe_worst, 0.1)
+            m = srv.get("/metrics").body.decode()
+            self.assertIn('hetuav_rejections_total{reason="solver_queue_full"}', m)
+        finally:
+            self.assertEqual(srv.stop(), 0)
+
+
+class LifecycleTest(unittest.TestCase):
+    def test_sigterm_drains_in_flight(self):
+        srv = Server("--drain-grace-ms", "300")
+        try:
+            heavy = scenario_request("paper-4uav", options={"deadline_ms": 1500})
+            box = {}
+            t = threading.Thread(target=lambda: box.setdefault("r", srv.post("/v1/precode", heavy)))
+            t.start()
+            time.sleep(0.3)
+            srv.signal(signal.SIGTERM)
+            time.sleep(0.1)
+            self.assertEqual(srv.get("/readyz").status, 503)  # readiness fails during the drain
+            self.assertEqual(srv.get("/livez").status, 200)
+            t.join()
+            self.assertEqual(box["r"].status, 200)
+            self.assertEqual(srv.proc.wait(timeout=30), 0)
+        finally:
+            srv.stop()
+
+    def test_sighup_reload(self):
+        tmp = tempfile.mkdtemp(prefix="hetuav-pol-")
+        for f in os.listdir(POLICY_DIR):
+            if f.startswith("testpol."):
+                shutil.copy(os.path.join(POLICY_DIR, f), tmp)
+        srv = Server(policies=tmp)
+        try:
+            def names():
+                return [p["name"] for p in srv.get("/v1/policies").json()["policies"]]
+
+            self.assertEqual(names(), ["testpol"])
+            # A second valid policy (same files under another name) appears after SIGHUP,
+            # while plan traffic keeps flowing without a failure.
+            for ext in ("json", "safetensors"):
+                shutil.copy(os.path.join(tmp, "testpol." + ext), os.path.join(tmp, "copy." + ext))
+            with open(os.path.join(tmp, "copy.json"), encoding="utf-8") as f:
+                m = json.load(f)
+            m["name"] = "copy"
+            with open(os.path.join(tmp, "copy.json"), "w", encoding="utf-8") as f:
+                json.dump(m, f)
+            stop = threading.Event()
+            failures = []
+
+            def traffic():
+                while not stop.is_set():
+                    r = srv.post("/v1/plan", plan_request())
+                    if r.status != 200:
+                        failures.append(r.status)
+
+            th = threading.Thread(target=traffic)
+            th.start()
+            time.sleep(0.2)
+            srv.signal(signal.SIGHUP)
+            end = time.time() + 10
+            while "copy" not in names() and time.time() < end:
+                time.sleep(0.05)
+            self.assertEqual(sorted(names()), ["copy", "testpol"])
+            # A corrupt file: the reload is refused and the old set keeps serving.
+            with open(os.path.join(tmp, "copy.safetensors"), "r+b") as f:
+                f.seek(200)
+                f.write(b"\x00\x01\x02\x03" * 16)
+            srv.signal(signal.SIGHUP)
+            end = time.time() + 10
+            while 'hetuav_policy_reloads_total{result="refused"} 1' not in srv.get("/metrics").body.decode():
+                self.assertLess(time.time(), end, "reload refusal not reported")
+                time.sleep(0.05)
+            self.assertEqual(sorted(names()), ["copy", "testpol"])
+            self.assertEqual(srv.post("/v1/plan", plan_request(policy="copy")).status, 200)
+            stop.set()
+            th.join()
+            self.assertEqual(failures, [])
+        finally:
+            self.assertEqual(srv.stop(), 0)
+            shutil.rmtree(tmp, ignore_errors=True)
+
+    def test_second_instance_cannot_share_the_port(self):
+        srv = Server()
+        try:
+            import subprocess
+            p = subprocess.run([os.environ.get("HETUAV_SERVER_BIN", "build/bin/hetuav-server"),
+                                "--port", str(srv.port)], capture_output=True, timeout=20)
+            self.assertEqual(p.returncode, 1)
+            self.assertIn(b"cannot bind", p.stderr)
+        finally:
+            srv.stop()
+
+    def test_bad_config_is_refused(self):
+        import subprocess
+        p = subprocess.run([os.environ.get("HETUAV_SERVER_BIN", "build/bin/hetuav-server"),
+                            "--solver-queue", "100", "--http-threads", "8"], capture_output=True, timeout=20)
+        self.assertEqual(p.returncode, 1)
+        self.assertIn(b"http_threads", p.stderr)
+
+
+class DocsTest(unittest.TestCase):
+    """The README's curl examples run against a live server and answer what they say."""
+
+    def test_readme_curl_examples(self):
+        import re
+        import subprocess
+        readme = os.environ.get("HETUAV_README", "../../README.md")
+        with open(readme, encoding="utf-8") as f:
+            text = f.read()
+        block = text.split("<!-- curl-examples:begin -->")[1].split("<!-- curl-examples:end -->")[0]
+        examples = re.findall(r"(curl .*?)#\s*->\s*(\d{3})", block, flags=re.S)
+        self.assertGreaterEqual(len(examples), 9)
+        tmp = tempfile.mkdtemp(prefix="hetuav-demo-")
+        make = os.path.join(os.path.dirname(os.path.abspath(readme)), "scripts", "py", "make_policy.py")
+        subprocess.run(["/usr/bin/python3", make, tmp, "demo-random", "--seed", "7", "--agents", "1",
+                        "--uavs", "4"], check=True, capture_output=True)
+        srv = Server(policies=tmp)
+        try:
+            seen = set()
+            for cmd, expected in examples:
+                cmd = cmd.strip().replace("http://127.0.0.1:8080", f"http://127.0.0.1:{srv.port}")
+                url = re.search(r"http://127\.0\.0\.1:\d+(\S*)", cmd).group(1)
+                method = "POST" if "-X POST" in cmd else "GET"
+                seen.add(url)
+                with self.subTest(cmd=cmd[:80]):
+                    p = subprocess.run(["bash", "-c", cmd + " -w '\\n%{http_code} %{content_type}'"],
+                                       capture_output=True, timeout=60)
+                    self.assertEqual(p.returncode, 0, p.stderr)
+                    body, _, tail = p.stdout.rpartition(b"\n")
+                    status, _, ctype = tail.decode().partition(" ")
+                    self.assertEqual(status, expected, body[:300])
+                    CONTRACT.check_response(method, url, int(status), ctype, body)
+            for route in ["/livez", "/readyz", "/metrics", "/v1/precode", "/v1/plan", "/v1/evaluate",
+                          "/v1/policies"]:
+                self.assertIn(route, seen)
+        finally:
+            self.assertEqual(srv.stop(), 0)
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+class ContractTest(unittest.TestCase):
+    def test_openapi_document(self):
+        doc = CONTRACT.doc
+        self.assertTrue(doc["openapi"].startswith("3.1"))
+        import jsonschema
+        cls = jsonschema.validators.validator_for({"$schema": "https://json-schema.org/draft/2020-12/schema"})
+        for name, schema in doc["components"]["schemas"].items():
+            with self.subTest(schema=name):
+                cls.check_schema(schema)
+        # Every route of API.md is described, every $ref resolves, every example validates.
+        for path in ["/v1/precode", "/v1/plan", "/v1/evaluate", "/v1/policies", "/livez", "/readyz", "/metrics"]:
+            self.assertIn(path, doc["paths"])
+        text = json.dumps(doc)
+        import re
+        for ref in set(re.findall(r'"\$ref": "#/([^"]+)"', text)):
+            node = doc
+            for part in ref.split("/"):
+                self.assertIn(part, node, ref)
+                node = node[part]
+        for path, item in doc["paths"].items():
+            for method, op in item.items():
+                if not isinstance(op, dict) or "requestBody" not in op:
+                    continue
+                content = op["requestBody"]["content"]["application/json"]
+                for ex_name, ex in content.get("examples", {}).items():
+                    with self.subTest(example=f"{method} {path} {ex_name}"):
+                        CONTRACT.validate(content["schema"], ex["value"])
+
+    def test_contract_rejects_a_wrong_response(self):
+        # The checker itself must be able to fail.
+        with self.assertRaises(Exception):
+            CONTRACT.check_response("GET", "/livez", 200, "application/json", b'{"status": 1}')
+        with self.assertRaises(Exception):
+            CONTRACT.check_response("POST", "/v1/plan", 200, "application/json", b'{"policy": "x"}')
+        with self.assertRaises(AssertionError):
+            CONTRACT.check_response("GET", "/livez", 418, "application/json", b'{}')
+
+
+if __name__ == "__main__":
+    unittest.main()
