@@ -486,6 +486,92 @@ class LifecycleTest(unittest.TestCase):
         self.assertIn(b"http_threads", p.stderr)
 
 
+class NginxTest(unittest.TestCase):
+    """Two replicas behind deploy/nginx (the shipped config, ports substituted): both serve;
+    one is killed mid-run and the other keeps answering with no failed request."""
+
+    def test_two_replicas_one_killed(self):
+        import re
+        import socket
+        import subprocess
+        nginx = "/usr/sbin/nginx"
+        if not os.path.exists(nginx):
+            self.skipTest("nginx is not installed (scripts/setup installs nginx-light)")
+        deploy = os.path.join(os.path.dirname(os.path.abspath(os.environ.get("HETUAV_README", "../../README.md"))),
+                              "deploy", "nginx")
+        a, b = Server("--no-access-log"), Server("--no-access-log")
+        prefix = tempfile.mkdtemp(prefix="hetuav-nginx-")
+        os.chmod(prefix, 0o755)
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        with open(os.path.join(deploy, "hetuav.conf"), encoding="utf-8") as f:
+            conf = f.read()
+        conf = conf.replace("127.0.0.1:8081", f"127.0.0.1:{a.port}").replace("127.0.0.1:8082", f"127.0.0.1:{b.port}")
+        conf = re.sub(r"listen 127\.0\.0\.1:8080;", f"listen 127.0.0.1:{port};", conf)
+        with open(os.path.join(prefix, "hetuav.conf"), "w", encoding="utf-8") as f:
+            f.write(conf)
+        shutil.copy(os.path.join(deploy, "nginx.conf"), prefix)
+        os.makedirs(os.path.join(prefix, "tmp"), mode=0o777)
+        os.chmod(os.path.join(prefix, "tmp"), 0o777)
+        proc = subprocess.Popen([nginx, "-p", prefix, "-c", os.path.join(prefix, "nginx.conf"),
+                                 "-g", "daemon off;"], stderr=subprocess.PIPE)
+        try:
+            front = copy.copy(a)
+            front.port = port
+            end = time.time() + 10
+            while True:
+                try:
+                    if front.get("/livez").status == 200:
+                        break
+                except OSError:
+                    pass
+                self.assertIsNone(proc.poll(), "nginx exited")
+                self.assertLess(time.time(), end, "nginx did not come up")
+                time.sleep(0.05)
+            statuses = []
+            stop = threading.Event()
+
+            def traffic():
+                while not stop.is_set():
+                    try:
+                        statuses.append(front.post("/v1/plan", plan_request()).status)
+                    except OSError as e:
+                        statuses.append(str(e))
+
+            workers = [threading.Thread(target=traffic) for _ in range(4)]
+            for w in workers:
+                w.start()
+            time.sleep(1.0)
+
+            def plans(srv):
+                m = srv.get("/metrics").body.decode()
+                hit = re.search(r'hetuav_http_requests_total\{route="/v1/plan",code="200"\} (\d+)', m)
+                return int(hit.group(1)) if hit else 0
+
+            before_a, before_b = plans(a), plans(b)
+            a.proc.kill()  # SIGKILL: no drain
+            a.proc.wait()
+            n_at_kill = len(statuses)
+            time.sleep(1.5)
+            stop.set()
+            for w in workers:
+                w.join()
+            after = statuses[n_at_kill:]
+            self.assertGreater(before_a, 0)
+            self.assertGreater(before_b, 0)
+            self.assertGreater(len(after), 20)
+            self.assertEqual([s for s in statuses if s != 200], [])
+            self.assertGreater(plans(b), before_b + len(after) // 2)
+            self.assertEqual(front.post("/v1/precode", {**SMALL, "options": {"method": "mrt"}}).status, 200)
+        finally:
+            proc.terminate()
+            proc.wait(timeout=10)
+            a.stop()
+            self.assertEqual(b.stop(), 0)
+            shutil.rmtree(prefix, ignore_errors=True)
+
+
 class DocsTest(unittest.TestCase):
     """The README's curl examples run against a live server and answer what they say."""
 
