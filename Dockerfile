@@ -11,7 +11,8 @@ FROM ${BASE} AS build
 ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -q && apt-get install -y -q --no-install-recommends \
       g++ cmake ninja-build pkg-config ca-certificates \
-      libeigen3-dev coinor-libipopt-dev libopenblas0-pthread libcpp-httplib-dev \
+      libeigen3-dev coinor-libipopt-dev libblas-dev liblapack-dev libopenblas0-pthread \
+      libcpp-httplib-dev \
       nlohmann-json3-dev libspdlog-dev libcli11-dev python3 python3-numpy \
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /src

@@ -354,6 +354,10 @@ components:
         noise_psd_dbm_hz: {type: number, default: -170.0}
         bandwidth_hz: {type: number, exclusiveMinimum: 0, default: 1.0e+6}
         noise_dbm: {type: number, description: total noise power, instead of PSD + bandwidth}
+        noise_w:
+          type: number
+          exclusiveMinimum: 0
+          description: total noise power in watts (exact; what the client library sends)
         uavs: {type: array, items: {$ref: '#/components/schemas/Uav'}, minItems: 1, maxItems: 64}
         gts: {type: array, items: {$ref: '#/components/schemas/Node'}, maxItems: 2048}
         eves: {type: array, items: {$ref: '#/components/schemas/Node'}, maxItems: 256}
@@ -385,6 +389,7 @@ components:
         noise_psd_dbm_hz: true
         bandwidth_hz: true
         noise_dbm: true
+        noise_w: true
         uavs: true
         gts: true
         eves: true
@@ -451,6 +456,7 @@ components:
         noise_psd_dbm_hz: true
         bandwidth_hz: true
         noise_dbm: true
+        noise_w: true
         uavs: true
         gts: true
         eves: true

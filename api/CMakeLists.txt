@@ -7,6 +7,7 @@ add_library(hetuav_api
   src/sha256.cpp
   src/policy_file.cpp
   src/plan_json.cpp
+  src/client_json.cpp
 )
 add_library(hetuav::api ALIAS hetuav_api)
 target_include_directories(hetuav_api PUBLIC

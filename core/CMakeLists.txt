@@ -26,3 +26,9 @@ target_include_directories(hetuav_core PUBLIC
   $<INSTALL_INTERFACE:include>)
 target_link_libraries(hetuav_core PUBLIC Eigen3::Eigen PRIVATE PkgConfig::IPOPT hetuav_warnings)
 set_target_properties(hetuav_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# Eigen's ABI depends on its alignment settings, which follow -march (16 bytes with SSE, 32 with
+# AVX): code built with different flags that shares Eigen objects would free memory with the
+# wrong allocator. Fixing them here, for every user of the library (the installed package
+# too), keeps the ABI one whatever flags a consumer compiles with.
+target_compile_definitions(hetuav_core PUBLIC EIGEN_MAX_ALIGN_BYTES=32
+  EIGEN_MAX_STATIC_ALIGN_BYTES=32)

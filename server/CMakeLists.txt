@@ -1,5 +1,4 @@
 # hetuav::server: the HTTP service as a library (tests link it), and a thin hetuav-server main.
-pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(spdlog REQUIRED)
 
 add_library(hetuav_server

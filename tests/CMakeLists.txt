@@ -24,3 +24,18 @@ foreach(suite ServiceTest OverloadTest LifecycleTest ContractTest DocsTest Nginx
 endforeach()
 # Latency assertions (503 at once, probes within 100 ms) need the cores to themselves.
 set_tests_properties(service.OverloadTest PROPERTIES RUN_SERIAL TRUE)
+
+# Client library and harness against the in-process service.
+include(GoogleTest)
+add_executable(client_tests client/test_client.cpp)
+target_link_libraries(client_tests PRIVATE hetuav_sim hetuav_server hetuav_client GTest::gtest_main
+  hetuav_warnings)
+target_compile_definitions(client_tests PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_SCENARIOS_DIR}"
+  HETUAV_TEST_POLICY_DIR="${PROJECT_BINARY_DIR}/test-policies")
+gtest_discover_tests(client_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_policy)
+
+# The installed package: a separate project find_package()s it and drives an episode.
+add_test(NAME consumer.find_package_and_run
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(consumer.find_package_and_run PROPERTIES TIMEOUT 300
+  PASS_REGULAR_EXPRESSION "episode: cumulative secrecy [0-9.]+ b/s/Hz over 4 requests")

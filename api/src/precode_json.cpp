@@ -102,11 +102,18 @@ PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, boo
   mp.max_power_w = r.number_or("max_power_w", mp.max_power_w, {0.0, L.max_power_w, true, false});
   const bool psd = r.has("noise_psd_dbm_hz") || r.has("bandwidth_hz");
   double noise_w;
-  if (r.has("noise_dbm")) {
+  if (r.has("noise_dbm") && r.has("noise_w"))
+    throw ApiError(ErrorCode::kInvalidValue, "/noise_w",
+                   "give either noise_w or noise_dbm, not both");
+  if (r.has("noise_dbm") || r.has("noise_w")) {
+    const char* key = r.has("noise_w") ? "noise_w" : "noise_dbm";
     if (psd)
-      throw ApiError(ErrorCode::kInvalidValue, "/noise_dbm",
-                     "give either noise_dbm or noise_psd_dbm_hz + bandwidth_hz, not both");
-    noise_w = std::pow(10.0, (r.number("noise_dbm", {-300.0, 100.0}) - 30.0) / 10.0);
+      throw ApiError(
+          ErrorCode::kInvalidValue, r.at(key),
+          std::string("give either ") + key + " or noise_psd_dbm_hz + bandwidth_hz, not both");
+    noise_w = r.has("noise_w")
+                  ? r.number("noise_w", {1e-30, 1e3, true, true})
+                  : std::pow(10.0, (r.number("noise_dbm", {-300.0, 100.0}) - 30.0) / 10.0);
   } else {
     mp.channel.noise_psd_dbm_hz =
         r.number_or("noise_psd_dbm_hz", mp.channel.noise_psd_dbm_hz, {-250.0, 0.0, true, true});
@@ -214,6 +221,7 @@ PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, boo
   PrecodingProblem problem =
       make_problem(mp, uav_list, positions, gts, eves, std::move(ch), std::move(served));
   problem.noise_w = noise_w;
+  problem.geometry.uav_altitude_m = altitudes;
   return problem;
 }
 
@@ -221,8 +229,9 @@ PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, boo
 
 PrecodeRequest parse_precode_request(const json& j, const RequestLimits& L) {
   ObjectReader r(j, "");
-  r.allow_only({"antennas", "max_power_w", "noise_psd_dbm_hz", "bandwidth_hz", "noise_dbm", "uavs",
-                "gts", "eves", "channels", "channel_seed", "assignment", "warm_start", "options"});
+  r.allow_only({"antennas", "max_power_w", "noise_psd_dbm_hz", "bandwidth_hz", "noise_dbm",
+                "noise_w", "uavs", "gts", "eves", "channels", "channel_seed", "assignment",
+                "warm_start", "options"});
   PrecodeRequest req;
   req.problem = read_problem(r, L, req.channels_given);
 
@@ -309,8 +318,9 @@ void write_evaluation(const PrecodingProblem& p, const Precoders& precoders, con
 
 EvaluateRequest parse_evaluate_request(const json& j, const RequestLimits& L) {
   ObjectReader r(j, "");
-  r.allow_only({"antennas", "max_power_w", "noise_psd_dbm_hz", "bandwidth_hz", "noise_dbm", "uavs",
-                "gts", "eves", "channels", "channel_seed", "assignment", "precoders"});
+  r.allow_only({"antennas", "max_power_w", "noise_psd_dbm_hz", "bandwidth_hz", "noise_dbm",
+                "noise_w", "uavs", "gts", "eves", "channels", "channel_seed", "assignment",
+                "precoders"});
   EvaluateRequest req;
   req.problem = read_problem(r, L, req.channels_given);
   req.precoders = parse_precoders(r.required("precoders"), r.at("precoders"), req.problem, L);

@@ -66,6 +66,12 @@ PrecodingProblem make_problem(const ModelParams& params, const std::vector<Uav>&
   }
   p.gt_coverage = coverage(positions, radii, gts);
   p.eve_coverage = coverage(positions, radii, eves);
+  p.geometry.uav_xy = positions;
+  p.geometry.uav_altitude_m.assign(positions.size(), params.altitude_m);
+  p.geometry.coverage_m = radii;
+  for (const auto& u : uavs) p.geometry.capacity.push_back(u.capacity);
+  for (const auto& g : gts) p.geometry.gt_xy.push_back(g.position);
+  for (const auto& e : eves) p.geometry.eve_xy.push_back(e.position);
   p.channels = std::move(channels);
   p.served = std::move(served);
   return p;

@@ -181,6 +181,8 @@ struct Service::Impl {
   std::atomic<int> listen_fd{-1};
   int port = -1;
   std::once_flag shutdown_once;
+  std::mutex run_mu;
+  bool run_started = false, stopped = false;
   std::atomic<bool> draining{false};
 
   explicit Impl(ServerConfig c) : cfg(std::move(c)), gate(cfg.solver_workers, cfg.solver_queue) {
@@ -540,7 +542,11 @@ struct Service::Impl {
 };
 
 Service::Service(ServerConfig config) : impl_(std::make_unique<Impl>(std::move(config))) {}
-Service::~Service() = default;
+Service::~Service() {
+  // A socket bound but never served (shut down before run()) is closed here; once httplib's
+  // listen loop ran, stop() closed it.
+  if (impl_ && !impl_->run_started && impl_->listen_fd >= 0) ::close(impl_->listen_fd);
+}
 
 int Service::bind() {
   Impl& s = *impl_;
@@ -569,6 +575,11 @@ int Service::bind() {
 }
 
 bool Service::run() {
+  {
+    std::lock_guard lock(impl_->run_mu);
+    if (impl_->stopped) return true;  // shut down before it started
+    impl_->run_started = true;
+  }
   impl_->metrics.ready = true;
   const bool ok = impl_->svr.listen_after_bind();
   impl_->metrics.ready = false;
@@ -589,6 +600,15 @@ void Service::shutdown() {
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     const int left = s.metrics.requests_in_flight;
     if (left > 0) s.log->warn("drain timeout with {} requests in flight", left);
+    {
+      std::lock_guard lock(s.run_mu);
+      s.stopped = true;
+      if (!s.run_started) return;  // run() will return at once
+    }
+    // run() may not have entered httplib's listen loop yet; stop() only acts once it has.
+    const auto give_up = Clock::now() + std::chrono::seconds(5);
+    while (!s.svr.is_running() && Clock::now() < give_up)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
     s.svr.stop();
     s.log->info("stopped");
   });

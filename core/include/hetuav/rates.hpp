@@ -11,7 +11,19 @@
 namespace hetuav {
 
 /// One slot's precoding problem: who serves whom, who overhears whom, channels, budgets, noise.
+/// Where a problem came from (filled by make_problem): enough to restate it as a /v1/precode
+/// request (positions, radii, capacities) and to plot it. Empty for hand-built problems.
+struct ProblemGeometry {
+  std::vector<Vec2> uav_xy;
+  std::vector<double> uav_altitude_m;
+  std::vector<double> coverage_m;
+  std::vector<int> capacity;
+  std::vector<Vec2> gt_xy, eve_xy;
+  bool empty() const { return uav_xy.empty(); }
+};
+
 struct PrecodingProblem {
+  ProblemGeometry geometry;
   int antennas = 2;
   double noise_w = 1e-14;                ///< sigma2
   std::vector<double> max_power_w;       ///< per UAV budget

@@ -1,4 +1,5 @@
 // The Ipopt adapter: maps a SmoothNlp onto Ipopt's TNLP. The only file that includes Ipopt.
+#include <malloc.h>
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
@@ -16,6 +17,17 @@ using Ipopt::Index;
 using Ipopt::Number;
 
 // Ipopt 3.11 + sequential MUMPS keeps global state: one solve at a time per process.
+// MUMPS allocates and frees its factorisation workspace at every Ipopt iteration. With glibc's
+// defaults a large block is an mmap (or the heap top is trimmed) and every iteration pays page
+// faults and TLB shootdowns for it: about 40 % of a small S2DC solve went to the kernel.
+// Keeping freed memory in the heap (process-wide, once) makes solves 1.65x faster with
+// identical results.
+void keep_freed_memory() {
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  mallopt(M_TOP_PAD, 16 << 20);
+}
+
 std::mutex& ipopt_mutex() {
   static std::mutex m;
   return m;
@@ -167,6 +179,7 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
   static Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
   static bool initialised = false;
   if (!initialised) {
+    keep_freed_memory();
     app = new Ipopt::IpoptApplication(false, false);
     if (app->Initialize("") != Ipopt::Solve_Succeeded) {
       result.message = "Ipopt failed to initialise";

@@ -1,0 +1,287 @@
+#include "hetuav/client/sim.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <ostream>
+#include <stdexcept>
+
+#include "hetuav/api/client_json.hpp"
+#include "hetuav/api/plan_json.hpp"
+#include "hetuav/api/scenario_json.hpp"
+#include "hetuav/baselines.hpp"
+#include "hetuav/client/client.hpp"
+#include "hetuav/environment.hpp"
+#include "hetuav/simple_policies.hpp"
+
+#ifndef HETUAV_SCENARIOS_DIR
+#define HETUAV_SCENARIOS_DIR ""
+#endif
+
+namespace hetuav::client {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+json xy(const Vec2& p) { return json::array({p.x(), p.y()}); }
+
+// A precoder that times the calls it forwards.
+class TimedPrecoder final : public Precoder {
+ public:
+  explicit TimedPrecoder(std::shared_ptr<Precoder> inner) : inner_(std::move(inner)) {}
+  std::string_view name() const override { return inner_->name(); }
+  PrecodeReport precode(const PrecodingProblem& p, const Precoders* warm) override {
+    const auto t0 = Clock::now();
+    PrecodeReport r = inner_->precode(p, warm);
+    last_ms = ms_since(t0);
+    return r;
+  }
+  double last_ms = 0.0;
+
+ private:
+  std::shared_ptr<Precoder> inner_;
+};
+
+}  // namespace
+
+void SimOptions::validate() const {
+  auto require = [](bool ok, const std::string& what) {
+    if (!ok) throw std::invalid_argument("hetuav-sim: " + what);
+  };
+  require(!scenario.empty(), "--scenario is empty");
+  require(!seeds.empty(), "--seeds is empty");
+  require(!methods.empty(), "--methods is empty");
+  for (const auto& m : methods) {
+    require(m == "policy" || m == "hover" || m == "random",
+            "unknown method '" + m + "' (available: policy, hover, random)");
+    if (m == "policy") {
+      require(!policy.empty(), "the policy method needs --policy NAME");
+      require(!server.empty() || !policies_dir.empty(),
+              "the policy method with --local needs --policies DIR");
+    }
+  }
+  require(slots >= 0, "--slots must be >= 0");
+  require(precoder == "s2dc" || precoder == "mrt" || precoder == "zf" || precoder == "direct",
+          "unknown precoder '" + precoder + "' (available: s2dc, mrt, zf, direct)");
+  require(!out_dir.empty(), "--out is empty");
+  if (deadline_ms) require(*deadline_ms > 0, "--deadline-ms must be positive");
+}
+
+std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
+  namespace fs = std::filesystem;
+  o.validate();
+  Scenario sc =
+      api::resolve_scenario(o.scenario, o.scenarios_dir.empty() ? fs::path(HETUAV_SCENARIOS_DIR)
+                                                                : fs::path(o.scenarios_dir));
+  if (o.slots > 0) sc.params.slots = o.slots;
+  fs::create_directories(o.out_dir);
+  api::save_scenario_file(sc, fs::path(o.out_dir) / "scenario.json");
+  const bool remote = !o.server.empty();
+  const bool tty = o.progress && ::isatty(STDERR_FILENO);
+
+  std::shared_ptr<Client> client;
+  if (remote) {
+    ClientOptions co;
+    co.base_url = o.server;
+    client = std::make_shared<Client>(co);
+    auto live = client->live();
+    if (!live.ok()) throw std::runtime_error("cannot reach the service: " + live.error().message());
+  }
+  std::optional<api::PolicyRegistry> registry;
+  if (!remote && !o.policies_dir.empty()) registry = api::PolicyRegistry::load_dir(o.policies_dir);
+
+  MethodOptions mo;
+  mo.deadline_ms = o.deadline_ms;
+  std::vector<RunSummary> runs;
+  const int K = static_cast<int>(sc.uavs.size());
+  for (const auto& method : o.methods) {
+    for (const auto seed : o.seeds) {
+      std::shared_ptr<Precoder> inner =
+          remote
+              ? std::shared_ptr<Precoder>(std::make_shared<RemotePrecoder>(client, o.precoder, mo))
+              : std::shared_ptr<Precoder>(make_precoder(o.precoder, mo));
+      auto timed = std::make_shared<TimedPrecoder>(inner);
+      Environment env(sc, timed);
+      env.reset(seed);
+      const std::uint64_t retries0 = client ? client->stats().retries : 0;
+      const fs::path rows_path =
+          fs::path(o.out_dir) / (method + "-seed" + std::to_string(seed) + ".jsonl");
+      std::ofstream rows(rows_path);
+      if (!rows) throw std::runtime_error("cannot write " + rows_path.string());
+      RunSummary s;
+      s.method = method;
+      s.seed = seed;
+      const auto t_run = Clock::now();
+      double plan_ms_total = 0.0, precode_ms_total = 0.0;
+      while (!env.done()) {
+        const int slot = env.state().slot;
+        std::vector<int> actions;
+        double plan_ms = 0.0;
+        if (method == "hover") {
+          actions = hover_actions(env.action_space(), K);
+        } else if (method == "random") {
+          actions = random_actions(env.action_space(), K, seed, slot);
+        } else {
+          api::PlanRequest pr;
+          pr.policy = o.policy;
+          pr.state.area_m = sc.params.area_m;
+          pr.state.uav_positions = env.state().uav_positions;
+          for (const auto& u : sc.uavs) {
+            pr.state.coverage_m.push_back(u.coverage_m);
+            pr.state.capacity.push_back(u.capacity);
+          }
+          for (const auto& g : sc.gts) pr.state.gts.push_back(g.position);
+          for (const auto& e : sc.eves) pr.state.eves.push_back(e.position);
+          pr.altitude_m = sc.params.altitude_m;
+          const auto t0 = Clock::now();
+          api::PlanReply reply;
+          if (remote) {
+            auto r = client->plan(pr);
+            if (!r.ok()) throw std::runtime_error("/v1/plan failed: " + r.error().message());
+            reply = std::move(r).value();
+          } else {
+            reply = api::parse_plan_response(api::plan(*registry, pr));
+          }
+          plan_ms = ms_since(t0);
+          for (const auto& a : reply.actions) actions.push_back(a.action);
+        }
+        StepResult r;
+        try {
+          r = env.step(actions);
+        } catch (const RemoteError& e) {
+          throw std::runtime_error("/v1/precode failed at slot " + std::to_string(slot) + ": " +
+                                   e.what());
+        }
+        plan_ms_total += plan_ms;
+        precode_ms_total += timed->last_ms;
+        double energy = 0.0, reward = 0.0;
+        for (int k = 0; k < K; ++k) {
+          energy += r.energy_j[static_cast<std::size_t>(k)];
+          reward += r.rewards[static_cast<std::size_t>(k)] / K;
+        }
+        json row = {{"slot", r.slot},
+                    {"actions", actions},
+                    {"positions_m", json::array()},
+                    {"served", r.served},
+                    {"objective_bps_hz", r.objective},
+                    {"sum_secrecy_bps_hz", r.r_sr},
+                    {"energy_j", energy},
+                    {"reward", reward},
+                    {"collisions", json::array()},
+                    {"out_of_area", json::array()},
+                    {"precode_status", std::string(to_string(r.precode.status))},
+                    {"precode_ms", timed->last_ms},
+                    {"solver_ms", r.precode.solve_ms},
+                    {"plan_ms", plan_ms}};
+        for (const auto& p : r.positions) row["positions_m"].push_back(xy(p));
+        for (int k = 0; k < K; ++k) {
+          row["collisions"].push_back(static_cast<bool>(r.collision[static_cast<std::size_t>(k)]));
+          row["out_of_area"].push_back(
+              static_cast<bool>(r.out_of_area[static_cast<std::size_t>(k)]));
+        }
+        rows << row.dump() << "\n";
+        if (tty) {
+          char line[160];
+          std::snprintf(line, sizeof line,
+                        "\r%-7s seed %-4llu slot %3d/%-3d F %7.3f  %6.0f ms/slot", method.c_str(),
+                        static_cast<unsigned long long>(seed), r.slot + 1, sc.params.slots,
+                        r.objective, ms_since(t_run) / (r.slot + 1));
+          std::fputs(line, stderr);
+        }
+      }
+      if (tty) std::fputs("\n", stderr);
+      const EpisodeTotals& t = env.totals();
+      s.slots = sc.params.slots;
+      s.cumulative_secrecy_bps_hz = t.cumulative_secrecy;
+      s.cumulative_objective_bps_hz = t.cumulative_objective;
+      s.energy_j = t.energy_j;
+      s.reward = t.reward;
+      s.collisions = t.collisions;
+      s.out_of_area = t.out_of_area;
+      s.wall_s = ms_since(t_run) / 1e3;
+      s.mean_precode_ms = precode_ms_total / s.slots;
+      s.mean_plan_ms = plan_ms_total / s.slots;
+      s.retries = static_cast<int>((client ? client->stats().retries : 0) - retries0);
+      runs.push_back(s);
+      char line[256];
+      std::snprintf(line, sizeof line,
+                    "%s seed %llu: secrecy %.4f b/s/Hz, energy %.1f J, reward %.4f, collisions %d, "
+                    "out-of-area %d, %.2f s\n",
+                    method.c_str(), static_cast<unsigned long long>(seed),
+                    s.cumulative_secrecy_bps_hz, s.energy_j, s.reward, s.collisions, s.out_of_area,
+                    s.wall_s);
+      log << line;
+    }
+  }
+  json js = {{"scenario", sc.name},      {"mode", remote ? "server" : "local"},
+             {"server", o.server},       {"precoder", o.precoder},
+             {"slots", sc.params.slots}, {"runs", json::array()}};
+  for (const auto& s : runs)
+    js["runs"].push_back({{"method", s.method},
+                          {"seed", s.seed},
+                          {"slots", s.slots},
+                          {"cumulative_secrecy_bps_hz", s.cumulative_secrecy_bps_hz},
+                          {"cumulative_objective_bps_hz", s.cumulative_objective_bps_hz},
+                          {"energy_j", s.energy_j},
+                          {"reward", s.reward},
+                          {"collisions", s.collisions},
+                          {"out_of_area", s.out_of_area},
+                          {"wall_s", s.wall_s},
+                          {"mean_precode_ms", s.mean_precode_ms},
+                          {"mean_plan_ms", s.mean_plan_ms},
+                          {"retries", s.retries}});
+  std::ofstream(fs::path(o.out_dir) / "summary.json") << js.dump(2) << "\n";
+  const std::string table = summary_table(runs);
+  std::ofstream(fs::path(o.out_dir) / "summary.md")
+      << "# " << sc.name << " (" << (remote ? "server " + o.server : std::string("local"))
+      << ", precoder " << o.precoder << ", " << sc.params.slots << " slots)\n\n"
+      << table;
+  log << table;
+  return runs;
+}
+
+std::string summary_table(const std::vector<RunSummary>& runs) {
+  std::map<std::string, std::vector<const RunSummary*>> by;
+  std::vector<std::string> order;
+  for (const auto& r : runs) {
+    if (!by.count(r.method)) order.push_back(r.method);
+    by[r.method].push_back(&r);
+  }
+  auto stat = [](const std::vector<const RunSummary*>& v, auto get) {
+    double m = 0.0, q = 0.0;
+    for (auto* r : v) m += get(*r);
+    m /= static_cast<double>(v.size());
+    for (auto* r : v) q += (get(*r) - m) * (get(*r) - m);
+    const double sd = v.size() > 1 ? std::sqrt(q / static_cast<double>(v.size() - 1)) : 0.0;
+    char b[64];
+    std::snprintf(b, sizeof b, "%.3f ± %.3f", m, sd);
+    return std::string(b);
+  };
+  std::string out =
+      "| method | seeds | cumulative secrecy (b/s/Hz) | energy (J) | reward | collisions | "
+      "out of area | wall (s) |\n|---|---|---|---|---|---|---|---|\n";
+  for (const auto& m : order) {
+    const auto& v = by[m];
+    out += "| " + m + " | " + std::to_string(v.size()) + " | " +
+           stat(v, [](const RunSummary& r) { return r.cumulative_secrecy_bps_hz; }) + " | " +
+           stat(v, [](const RunSummary& r) { return r.energy_j; }) + " | " +
+           stat(v, [](const RunSummary& r) { return r.reward; }) + " | " +
+           stat(v, [](const RunSummary& r) { return static_cast<double>(r.collisions); }) + " | " +
+           stat(v, [](const RunSummary& r) { return static_cast<double>(r.out_of_area); }) + " | " +
+           stat(v, [](const RunSummary& r) { return r.wall_s; }) + " |\n";
+  }
+  return out;
+}
+
+}  // namespace hetuav::client

@@ -1,0 +1,38 @@
+// hetuav-sim: flags -> SimOptions -> run_sim (a thin main over the library the tests link).
+#include <CLI/CLI.hpp>
+#include <iostream>
+
+#include "hetuav/client/sim.hpp"
+
+int main(int argc, char** argv) {
+  hetuav::client::SimOptions o;
+  CLI::App app{"hetuav-sim: whole episodes against hetuav-server (or in-process with --local)"};
+  app.add_option("--scenario", o.scenario, "Scenario name or JSON file")->capture_default_str();
+  app.add_option("--scenarios-dir", o.scenarios_dir, "Directory of named scenarios");
+  app.add_option("--seeds", o.seeds, "Channel/motion seeds, e.g. 30,40,50,60")->delimiter(',');
+  app.add_option("--methods", o.methods, "policy, hover, random (comma separated)")->delimiter(',');
+  app.add_option("--policy", o.policy, "Policy name for the policy method");
+  app.add_option("--policies", o.policies_dir, "Policy directory (--local policy method)");
+  app.add_option("--slots", o.slots, "Slots per episode (default: the scenario's)");
+  app.add_option("--out", o.out_dir, "Output directory")->capture_default_str();
+  app.add_option("--precoder", o.precoder, "s2dc | mrt | zf | direct")->capture_default_str();
+  app.add_option("--deadline-ms", o.deadline_ms, "Per-slot precoding deadline");
+  auto* server =
+      app.add_option("--server", o.server, "Service base URL, e.g. http://127.0.0.1:8080");
+  bool local = false;
+  auto* loc = app.add_flag("--local", local, "Run the same loop in-process");
+  server->excludes(loc);
+  app.add_flag("!--no-progress", o.progress, "No progress line");
+  CLI11_PARSE(app, argc, argv);
+  if (!local && o.server.empty()) {
+    std::cerr << "hetuav-sim: give --server URL or --local\n";
+    return 2;
+  }
+  try {
+    hetuav::client::run_sim(o, std::cout);
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "hetuav-sim: " << e.what() << "\n";
+    return 1;
+  }
+}
