@@ -13,6 +13,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 option(HETUAV_BUILD_TESTS "Build the tests" ON)
 option(HETUAV_WERROR "Treat warnings as errors" OFF)
 option(HETUAV_BUILD_BENCH "Build the benchmarks (bench/)" OFF)
+option(HETUAV_BUILD_FUZZ "Build the libFuzzer targets (clang; the fuzz preset)" OFF)
 # The binaries are built where they run (scripts/, Dockerfile), so by default they use AVX2/FMA
 # (x86-64-v3) when the build machine has them: policy inference is 2-3x faster. OFF for
 # portable builds. (Not -march=native: GCC 12's AVX-512 headers trip -Wmaybe-uninitialized.)

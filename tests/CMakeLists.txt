@@ -1,4 +1,5 @@
 add_subdirectory(unit)
+add_subdirectory(fuzz)
 
 # The offline CLI end to end: a short episode must run and print its summary.
 add_test(NAME cli.episode_smoke
@@ -15,7 +16,8 @@ set(HETUAV_SERVICE_ENV
   HETUAV_TEST_POLICY_DIR=${PROJECT_BINARY_DIR}/test-policies
   HETUAV_SCENARIOS_DIR=${HETUAV_SCENARIOS_DIR}
   HETUAV_README=${PROJECT_SOURCE_DIR}/README.md)
-foreach(suite ServiceTest OverloadTest LifecycleTest ContractTest DocsTest NginxTest)
+foreach(suite ServiceTest OverloadTest LifecycleTest ContractTest DocsTest NginxTest
+    ContractProxyTest)
   add_test(NAME service.${suite}
     COMMAND /usr/bin/python3 -m unittest -v test_service.${suite}
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/service)
@@ -39,3 +41,8 @@ add_test(NAME consumer.find_package_and_run
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(consumer.find_package_and_run PROPERTIES TIMEOUT 300
   PASS_REGULAR_EXPRESSION "episode: cumulative secrecy [0-9.]+ b/s/Hz over 4 requests")
+
+# The container image (opt-in: HETUAV_CONTAINER_TEST=1; skipped where podman cannot run).
+add_test(NAME container.build_and_run
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/container/run.sh ${PROJECT_SOURCE_DIR})
+set_tests_properties(container.build_and_run PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800)

@@ -127,6 +127,9 @@ struct Client::Impl {
   explicit Impl(ClientOptions o)
       : opt((o.validate(), std::move(o))), url(parse_url(opt.base_url)), http(url.host, url.port) {
     http.set_keep_alive(true);
+    // Headers and body go out in separate writes: without TCP_NODELAY, Nagle + the peer's
+    // delayed ACK add ~40 ms to every POST.
+    http.set_tcp_nodelay(true);
     const auto [cs, cu] = split(opt.connect_timeout_s);
     const auto [rs, ru] = split(opt.read_timeout_s);
     const auto [ws, wu] = split(opt.write_timeout_s);

@@ -572,6 +572,65 @@ class NginxTest(unittest.TestCase):
             shutil.rmtree(prefix, ignore_errors=True)
 
 
+class ContractProxyTest(unittest.TestCase):
+    """Valid traffic on every route through Prism's validating proxy built from openapi.yaml
+    (`prism proxy --errors`): any request or response that breaks the contract is an error."""
+
+    def test_traffic_through_prism(self):
+        import re
+        import socket
+        import subprocess
+        root = os.path.dirname(os.path.abspath(os.environ.get("HETUAV_README", "../../README.md")))
+        prism = os.path.join(root, "tools", "node", "node_modules", ".bin", "prism")
+        if not os.path.exists(prism):
+            self.skipTest("prism is not installed (scripts/setup installs it into tools/node)")
+        srv = Server("--no-access-log")
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        log = open(os.path.join(srv.dir, "prism.log"), "w+")
+        proc = subprocess.Popen([prism, "proxy", os.environ.get("HETUAV_OPENAPI", "../../openapi.yaml"),
+                                 f"http://127.0.0.1:{srv.port}", "--errors", "-h", "127.0.0.1", "-p", str(port)],
+                                stdout=log, stderr=subprocess.STDOUT)
+        try:
+            front = copy.copy(srv)
+            front.port = port
+            end = time.time() + 60
+            while True:
+                try:
+                    if front.get("/livez", check=False).status == 200:
+                        break
+                except OSError:
+                    pass
+                self.assertIsNone(proc.poll(), "prism exited")
+                self.assertLess(time.time(), end, "prism did not come up")
+                time.sleep(0.2)
+            pre = front.post("/v1/precode", SMALL)
+            calls = [
+                ("GET", "/livez", None), ("GET", "/readyz", None), ("GET", "/metrics", None),
+                ("GET", "/v1/policies", None), ("GET", "/v1/scenarios", None),
+                ("GET", "/v1/scenarios/paper-4uav", None),
+                ("POST", "/v1/precode", GIVEN), ("POST", "/v1/precode", {**SMALL, "options": {"method": "zf"}}),
+                ("POST", "/v1/precode", {**SMALL, "options": {"method": "mrt"}}),
+                ("POST", "/v1/evaluate", {**SMALL, "precoders": [{"common": u["common"], "private": u["private"]}
+                                                                 for u in pre.json()["uavs"]]}),
+                ("POST", "/v1/plan", plan_request()), ("POST", "/v1/plan", plan_request(mode="sample", seed=3)),
+            ]
+            self.assertEqual(pre.status, 200, pre.body)
+            for method, path, body in calls:
+                with self.subTest(f"{method} {path}"):
+                    r = front.request(method, path, body)
+                    self.assertEqual(r.status, 200, r.body[:500])
+            log.flush()
+            log.seek(0)
+            text = log.read()
+            self.assertNotRegex(text, r"(?i)violation|✖|error ", text[-3000:])
+        finally:
+            proc.terminate()
+            proc.wait(timeout=10)
+            self.assertEqual(srv.stop(), 0)
+
+
 class DocsTest(unittest.TestCase):
     """The README's curl examples run against a live server and answer what they say."""
 
