@@ -52,7 +52,29 @@ int Policy::agent_for(int k, int uavs) const {
   return uav_agent[static_cast<std::size_t>(k)];
 }
 
+namespace {
+Policy load_policy_unchecked(const std::filesystem::path& manifest_path);
+}  // namespace
+
+// Every failure of a malformed file is a PolicyError: a JSON type mismatch anywhere (found by
+// the policy fuzzer: a tensor whose dtype was an array) must not escape as another exception.
 Policy load_policy(const std::filesystem::path& manifest_path) {
+  try {
+    return load_policy_unchecked(manifest_path);
+  } catch (const PolicyError&) {
+    throw;
+  } catch (const json::exception& e) {
+    throw PolicyError(manifest_path.filename().string() + ": malformed: " + e.what());
+  } catch (const std::length_error& e) {
+    throw PolicyError(manifest_path.filename().string() + ": malformed sizes: " + e.what());
+  } catch (const std::bad_alloc&) {
+    throw PolicyError(manifest_path.filename().string() + ": sizes too large to allocate");
+  }
+}
+
+namespace {
+
+Policy load_policy_unchecked(const std::filesystem::path& manifest_path) {
   const std::string where = manifest_path.filename().string();
   json m;
   try {
@@ -64,7 +86,8 @@ Policy load_policy(const std::filesystem::path& manifest_path) {
   p.name = get<std::string>(m, "name", where);
   p.version = get<std::string>(m, "version", where);
   p.sha256 = get<std::string>(m, "sha256", where);
-  p.scenario = m.value("scenario", "");
+  p.scenario =
+      m.contains("scenario") && m["scenario"].is_string() ? m["scenario"].get<std::string>() : "";
   const json arch = get<json>(m, "architecture", where);
   p.config.features = get<int>(arch, "features", where + " architecture");
   p.config.d_model = get<int>(arch, "d_model", where + " architecture");
@@ -116,7 +139,9 @@ Policy load_policy(const std::filesystem::path& manifest_path) {
   std::map<std::string, TensorEntry> entries;
   for (const auto& [name, t] : header.items()) {
     if (name == "__metadata__") continue;
-    const std::string dtype = t.is_object() ? t.value("dtype", "") : "";
+    const std::string dtype = t.is_object() && t.contains("dtype") && t["dtype"].is_string()
+                                  ? t["dtype"].get<std::string>()
+                                  : "";
     if (dtype != "F32")
       throw PolicyError(sw + ": tensor " + name + " has dtype '" + dtype + "', expected F32");
     TensorEntry e;
@@ -200,6 +225,8 @@ Policy load_policy(const std::filesystem::path& manifest_path) {
   p.manifest = std::move(m);
   return p;
 }
+
+}  // namespace
 
 PolicyRegistry PolicyRegistry::load_dir(const std::filesystem::path& dir) {
   PolicyRegistry r;
