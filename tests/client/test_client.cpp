@@ -32,6 +32,10 @@ class LiveServer {
  public:
   explicit LiveServer(hetuav::server::ServerConfig cfg = {}) {
     cfg.port = 0;
+    // The service caps every solve at its maximum deadline (10 s by default) while a local
+    // precoder has none: under a sanitizer an S2DC solve can take longer, and the results
+    // compared here must not depend on timing.
+    cfg.max_deadline_ms = 3.6e6;
     cfg.log_level = "warn";
     cfg.access_log = false;
     if (cfg.policies_dir.empty()) cfg.policies_dir = HETUAV_TEST_POLICY_DIR;

@@ -35,8 +35,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       }
       case 1: {
         const auto req = hetuav::api::parse_evaluate_request(j, limits);
-        (void)hetuav::api::evaluate_response(req).dump(
-            -1, ' ', false, nlohmann::json::error_handler_t::replace);
+        (void)hetuav::api::evaluate_response(req).dump(-1, ' ', false,
+                                                       nlohmann::json::error_handler_t::replace);
         break;
       }
       default:
