@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <iterator>
 #include <map>
 #include <utility>
 
@@ -39,13 +40,16 @@ std::vector<Vec2> read_nodes(const ObjectReader& r, std::string_view key, int ma
 // it was built for (a reloaded policy gets new engines; old weights are released when the cache
 // is cleared at its size bound).
 ActorNetwork& network_for(const std::shared_ptr<const ActorWeights>& w) {
-  constexpr std::size_t kMaxCached = 256;
   thread_local std::map<const ActorWeights*,
                         std::pair<std::shared_ptr<const ActorWeights>, ActorNetwork>>
       cache;
   auto it = cache.find(w.get());
   if (it != cache.end()) return it->second.second;
-  if (cache.size() >= kMaxCached) cache.clear();
+  // On a miss (a new or reloaded policy), drop the engines of weights no registry holds any
+  // more: the cache is bounded by the live actors. Engines of live weights are never dropped,
+  // so pointers handed out earlier in the same request stay valid.
+  for (auto e = cache.begin(); e != cache.end();)
+    e = e->second.first.use_count() == 1 ? cache.erase(e) : std::next(e);
   return cache.emplace(w.get(), std::make_pair(w, ActorNetwork(w))).first->second.second;
 }
 

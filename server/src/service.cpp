@@ -216,8 +216,10 @@ struct Service::Impl {
     if (!cfg.policies_dir.empty() && fs::is_directory(cfg.policies_dir)) {
       *reg = api::PolicyRegistry::load_dir(cfg.policies_dir);
       for (const auto& [file, err] : reg->errors()) errors.push_back("policy " + file + ": " + err);
-    } else {
+    } else if (startup) {
       log->warn("policies directory '{}' not found: no policies to serve", cfg.policies_dir);
+    } else {
+      errors.push_back("policies directory '" + cfg.policies_dir + "' not found");
     }
     auto sc = std::make_shared<std::map<std::string, json>>();
     if (!cfg.scenarios_dir.empty() && fs::is_directory(cfg.scenarios_dir)) {

@@ -460,6 +460,16 @@ class LifecycleTest(unittest.TestCase):
                 time.sleep(0.05)
             self.assertEqual(sorted(names()), ["copy", "testpol"])
             self.assertEqual(srv.post("/v1/plan", plan_request(policy="copy")).status, 200)
+            # The directory gone: refused too (not an empty set).
+            moved = tmp + ".moved"
+            os.rename(tmp, moved)
+            srv.signal(signal.SIGHUP)
+            end = time.time() + 10
+            while 'hetuav_policy_reloads_total{result="refused"} 2' not in srv.get("/metrics").body.decode():
+                self.assertLess(time.time(), end, "reload of a missing directory not refused")
+                time.sleep(0.05)
+            os.rename(moved, tmp)
+            self.assertEqual(sorted(names()), ["copy", "testpol"])
             stop.set()
             th.join()
             self.assertEqual(failures, [])
