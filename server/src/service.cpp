@@ -616,7 +616,16 @@ void Service::shutdown() {
   });
 }
 
-bool Service::reload() { return impl_->load(false); }
+bool Service::reload() {
+  // Runs on the signal thread: nothing may escape (an unreadable directory throws).
+  try {
+    return impl_->load(false);
+  } catch (const std::exception& e) {
+    impl_->log->error("reload refused: {}", e.what());
+    impl_->metrics.policy_reload(false);
+    return false;
+  }
+}
 
 int probe(const ServerConfig& config, const std::string& path, int timeout_ms) {
   std::string host = config.host;
