@@ -582,6 +582,67 @@ class NginxTest(unittest.TestCase):
             shutil.rmtree(prefix, ignore_errors=True)
 
 
+class SolverFaultTest(unittest.TestCase):
+    """Degenerate inputs give a documented status with finite numbers, never a 5xx or a NaN:
+    all channels zero, channels at 1e-30 and at 1e+3, an Eve with a GT's exact channels, a UAV
+    with no GT, for every method."""
+
+    @staticmethod
+    def channels(gt, eve):
+        return {"gt": [[[[gt(k, i, m), 0.0] for m in range(2)] for i in range(3)] for k in range(2)],
+                "eve": [[[[eve(k, m), 0.0] for m in range(2)]] for k in range(2)]}
+
+    def check(self, srv, body):
+        import math
+
+        def finite(x):
+            if isinstance(x, float):
+                return math.isfinite(x)
+            if isinstance(x, list):
+                return all(finite(v) for v in x)
+            if isinstance(x, dict):
+                return all(finite(v) for v in x.values())
+            return True
+
+        r = srv.post("/v1/precode", body)
+        self.assertEqual(r.status, 200, r.body[:300])
+        self.assertNotIn(b"null,", r.body.replace(b'"uav":null', b""))
+        j = r.json()
+        self.assertTrue(finite(j), j)
+        self.assertGreaterEqual(j["objective_bps_hz"], 0.0)
+        for u in j["uavs"]:
+            self.assertLessEqual(u["power_w"], 35.0 * (1 + 1e-6))
+        return j
+
+    def test_degenerate_channels_and_geometry(self):
+        srv = Server("--no-access-log", "--max-deadline-ms", "60000")
+        try:
+            base = {**SMALL, "assignment": [[0, 1], [2]]}
+            del base["channel_seed"]
+            cases = {
+                "zero": self.channels(lambda k, i, m: 0.0, lambda k, m: 0.0),
+                "1e-30": self.channels(lambda k, i, m: 1e-30 * (1 + i + m), lambda k, m: 1e-30),
+                "1e+3": self.channels(lambda k, i, m: 1e3 * (1 + i - m), lambda k, m: 1e3),
+                "eve-is-gt0": self.channels(lambda k, i, m: 1e-6 * (1 + i + m * (k + 1)),
+                                            lambda k, m: 1e-6 * (1 + m * (k + 1))),
+            }
+            for name, ch in cases.items():
+                for method in ["s2dc", "mrt", "zf", "direct"]:
+                    with self.subTest(case=name, method=method):
+                        j = self.check(srv, {**base, "channels": ch, "options": {"method": method}})
+                        if name in ("zero", "1e-30"):
+                            self.assertEqual(j["objective_bps_hz"], 0.0)
+            # A UAV that serves nobody is silent and the rest is solved.
+            lonely = {**SMALL, "uavs": SMALL["uavs"] + [{"position_m": [350, 350, 100], "coverage_m": 30,
+                                                          "capacity": 3}]}
+            j = self.check(srv, lonely)
+            self.assertEqual(j["uavs"][2]["served_gts"], [])
+            self.assertEqual(j["uavs"][2]["power_w"], 0.0)
+            self.assertGreater(j["objective_bps_hz"], 0.0)
+        finally:
+            self.assertEqual(srv.stop(), 0)
+
+
 class ContractProxyTest(unittest.TestCase):
     """Valid traffic on every route through Prism's validating proxy built from openapi.yaml
     (`prism proxy --errors`): any request or response that breaks the contract is an error."""
