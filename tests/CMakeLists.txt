@@ -46,3 +46,14 @@ set_tests_properties(consumer.find_package_and_run PROPERTIES TIMEOUT 300
 add_test(NAME container.build_and_run
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/container/run.sh ${PROJECT_SOURCE_DIR})
 set_tests_properties(container.build_and_run PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800)
+
+# Inference allocates nothing after warm-up (EIGEN_RUNTIME_NO_MALLOC on its own build of the
+# actor and the observation encoder, assertions on).
+add_executable(nomalloc_tests nomalloc/test_no_malloc.cpp ${PROJECT_SOURCE_DIR}/core/src/actor.cpp
+  ${PROJECT_SOURCE_DIR}/core/src/observation.cpp)
+target_include_directories(nomalloc_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/include)
+target_compile_definitions(nomalloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC
+  EIGEN_MAX_ALIGN_BYTES=32 EIGEN_MAX_STATIC_ALIGN_BYTES=32)
+target_compile_options(nomalloc_tests PRIVATE -UNDEBUG)
+target_link_libraries(nomalloc_tests PRIVATE Eigen3::Eigen GTest::gtest_main hetuav_warnings)
+gtest_discover_tests(nomalloc_tests DISCOVERY_TIMEOUT 60)

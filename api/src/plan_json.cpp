@@ -118,11 +118,13 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req) {
   std::vector<ActorNetwork*> nets;
   for (const auto& w : p->agents) nets.push_back(&network_for(w));
   json actions = json::array();
-  TokenMatrix tok;
-  VecF logits, probs;
+  // Per-thread buffers that only grow: no allocation for the network once warm.
+  thread_local TokenMatrix tok;
+  thread_local VecF logits, probs;
   for (int k = 0; k < K; ++k) {
-    encode_observation(req.state, k, tok);
-    nets[static_cast<std::size_t>(agent[static_cast<std::size_t>(k)])]->logits(tok, logits);
+    const int n = encode_observation_into(req.state, k, tok);
+    nets[static_cast<std::size_t>(agent[static_cast<std::size_t>(k)])]->logits(tok.topRows(n),
+                                                                               logits);
     softmax(logits, probs);
     int a = 0;
     if (req.sample) {

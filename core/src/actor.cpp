@@ -155,7 +155,7 @@ void layer_norm(Block x, const VecF& g, const VecF& b) {
 }
 }  // namespace
 
-void ActorNetwork::logits(const TokenMatrix& tokens, VecF& out) {
+void ActorNetwork::logits(const Eigen::Ref<const TokenMatrix>& tokens, VecF& out) {
   const ActorConfig& c = w_->config;
   const int n = static_cast<int>(tokens.rows());
   if (n < 1 || tokens.cols() != c.features)
@@ -182,7 +182,9 @@ void ActorNetwork::logits(const TokenMatrix& tokens, VecF& out) {
     v.rowwise() += L.in_proj_b.tail(d).transpose();
     auto att = att_.topLeftCorner(m, n);
     for (int h = 0; h < H; ++h) {
-      att.noalias() = (q.middleCols(h * hd, hd) * k.middleCols(h * hd, hd).transpose()) * scale;
+      // (Q K^T) * s in one expression is evaluated through a heap temporary; scale afterwards.
+      att.noalias() = q.middleCols(h * hd, hd) * k.middleCols(h * hd, hd).transpose();
+      att *= scale;
       for (int r = 0; r < m; ++r) {
         auto row = att.row(r);
         const float mx = row.maxCoeff();

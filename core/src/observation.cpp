@@ -5,12 +5,19 @@
 namespace hetuav {
 
 void encode_observation(const SwarmState& s, int k, TokenMatrix& out) {
+  out.resize(s.tokens(), kTokenFeatures);
+  encode_observation_into(s, k, out);
+}
+
+int encode_observation_into(const SwarmState& s, int k, TokenMatrix& out) {
   const int K = static_cast<int>(s.uav_positions.size());
   if (k < 0 || k >= K) throw std::invalid_argument("encode_observation: UAV index out of range");
   if (s.coverage_m.size() != s.uav_positions.size() || s.capacity.size() != s.uav_positions.size())
     throw std::invalid_argument("encode_observation: per-UAV lists differ in length");
   const double D = s.area_m;
-  out.setZero(s.tokens(), kTokenFeatures);
+  const int n = s.tokens();
+  if (out.rows() < n || out.cols() != kTokenFeatures) out.resize(n, kTokenFeatures);
+  out.topRows(n).setZero();
   const Vec2& self = s.uav_positions[static_cast<std::size_t>(k)];
   int row = 0;
   auto uav_token = [&](int j, int type, const Vec2& xy) {
@@ -36,6 +43,7 @@ void encode_observation(const SwarmState& s, int k, TokenMatrix& out) {
     out(row, 5) = static_cast<float>((self - e).y() / D);
     ++row;
   }
+  return n;
 }
 
 }  // namespace hetuav

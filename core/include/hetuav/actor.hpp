@@ -76,7 +76,7 @@ class ActorNetwork {
   explicit ActorNetwork(std::shared_ptr<const ActorWeights> weights);
   const ActorConfig& config() const { return w_->config; }
   /// logits (actions) for one UAV's tokens (n x features, n >= 1).
-  void logits(const TokenMatrix& tokens, VecF& out);
+  void logits(const Eigen::Ref<const TokenMatrix>& tokens, VecF& out);
 
  private:
   void reserve(int n);

@@ -33,5 +33,8 @@ struct SwarmState {
 
 /// Writes UAV k's tokens into `out` (resized to tokens() x kTokenFeatures).
 void encode_observation(const SwarmState& state, int k, TokenMatrix& out);
+/// The same into the first rows of `buffer`, which only ever grows (no allocation once it has
+/// seen the largest swarm); returns the token count n: the tokens are buffer.topRows(n).
+int encode_observation_into(const SwarmState& state, int k, TokenMatrix& buffer);
 
 }  // namespace hetuav

@@ -1,0 +1,76 @@
+// Inference allocates nothing after warm-up: this executable compiles the actor and the
+// observation encoder itself with EIGEN_RUNTIME_NO_MALLOC (and assertions on), so any Eigen
+// heap allocation while malloc is forbidden aborts the test.
+#include <gtest/gtest.h>
+
+#include <memory>
+#include <random>
+
+#include "hetuav/actor.hpp"
+#include "hetuav/observation.hpp"
+
+namespace {
+
+using namespace hetuav;
+
+std::shared_ptr<ActorWeights> random_weights(std::uint64_t seed) {
+  auto w = std::make_shared<ActorWeights>();
+  allocate_actor(*w);
+  std::mt19937 rng(static_cast<unsigned>(seed));
+  std::normal_distribution<float> n(0.0f, 0.1f);
+  for (const auto& spec : actor_tensor_specs(w->config)) {
+    float* p = actor_tensor_data(*w, spec.name);
+    std::size_t size = 1;
+    for (int d : spec.shape) size *= static_cast<std::size_t>(d);
+    for (std::size_t i = 0; i < size; ++i) p[i] = n(rng);
+  }
+  return w;
+}
+
+SwarmState swarm(int uavs, int gts, int eves) {
+  SwarmState s;
+  s.area_m = 400;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0, 400);
+  for (int k = 0; k < uavs; ++k) {
+    s.uav_positions.push_back({u(rng), u(rng)});
+    s.coverage_m.push_back(50 + k);
+    s.capacity.push_back(5);
+  }
+  for (int i = 0; i < gts; ++i) s.gts.push_back({u(rng), u(rng)});
+  for (int e = 0; e < eves; ++e) s.eves.push_back({u(rng), u(rng)});
+  return s;
+}
+
+TEST(NoMalloc, InferenceAfterWarmUpAllocatesNothing) {
+  ActorNetwork net(random_weights(1));
+  const SwarmState big = swarm(10, 100, 5), small = swarm(4, 32, 5);
+  TokenMatrix tok;
+  VecF logits, probs;
+  // Warm-up at the largest size: workspaces, token matrix and outputs reach their capacity.
+  net.logits(tok.topRows(encode_observation_into(big, 0, tok)), logits);
+  softmax(logits, probs);
+  Eigen::internal::set_is_malloc_allowed(false);
+  for (const SwarmState* s : {&big, &small, &big}) {
+    for (int k = 0; k < static_cast<int>(s->uav_positions.size()); ++k) {
+      const int n = encode_observation_into(*s, k, tok);
+      net.logits(tok.topRows(n), logits);
+      softmax(logits, probs);
+    }
+  }
+  Eigen::internal::set_is_malloc_allowed(true);
+  EXPECT_NEAR(probs.sum(), 1.0f, 1e-5f);
+}
+
+TEST(NoMalloc, TheCheckItselfCatchesAnAllocation) {
+  // Death test: an Eigen allocation while forbidden must abort (so the test above can fail).
+  EXPECT_DEATH(
+      {
+        Eigen::internal::set_is_malloc_allowed(false);
+        Eigen::MatrixXf m(64, 64);
+        m.setZero();
+      },
+      "");
+}
+
+}  // namespace
