@@ -10,12 +10,6 @@ namespace {
 
 using nlohmann::json;
 
-json cjson(std::complex<double> c) { return json::array({c.real(), c.imag()}); }
-json vjson(const CVec& v) {
-  json a = json::array();
-  for (Eigen::Index m = 0; m < v.size(); ++m) a.push_back(cjson(v[m]));
-  return a;
-}
 json xy(const Vec2& p, double z) { return json::array({p.x(), p.y(), z}); }
 
 json problem_members(const PrecodingProblem& p) {
@@ -41,8 +35,9 @@ json problem_members(const PrecodingProblem& p) {
   json gt = json::array(), eve = json::array();
   for (int k = 0; k < p.uavs(); ++k) {
     json row = json::array(), erow = json::array();
-    for (const auto& h : p.channels.gt[static_cast<std::size_t>(k)]) row.push_back(vjson(h));
-    for (const auto& h : p.channels.eve[static_cast<std::size_t>(k)]) erow.push_back(vjson(h));
+    for (const auto& h : p.channels.gt[static_cast<std::size_t>(k)]) row.push_back(vector_json(h));
+    for (const auto& h : p.channels.eve[static_cast<std::size_t>(k)])
+      erow.push_back(vector_json(h));
     gt.push_back(std::move(row));
     eve.push_back(std::move(erow));
   }
@@ -55,21 +50,10 @@ json precoders_json(const Precoders& w) {
   json a = json::array();
   for (const auto& u : w) {
     json priv = json::array();
-    for (const auto& v : u.priv) priv.push_back(vjson(v));
-    a.push_back({{"common", vjson(u.common)}, {"private", std::move(priv)}});
+    for (const auto& v : u.priv) priv.push_back(vector_json(v));
+    a.push_back({{"common", vector_json(u.common)}, {"private", std::move(priv)}});
   }
   return a;
-}
-
-CVec read_vec(const json& j, const std::string& ptr, int M) {
-  read_array(j, ptr, static_cast<std::size_t>(M), static_cast<std::size_t>(M));
-  CVec v(M);
-  for (int m = 0; m < M; ++m) {
-    const std::string pm = child_pointer(ptr, static_cast<std::size_t>(m));
-    const json& c = read_array(j[static_cast<std::size_t>(m)], pm, 2, 2);
-    v[m] = {read_number(c[0], child_pointer(pm, 0)), read_number(c[1], child_pointer(pm, 1))};
-  }
-  return v;
 }
 
 PrecodeStatus status_of(const std::string& s) {
@@ -121,8 +105,8 @@ PrecodeReport parse_precode_response(const json& body, const PrecodingProblem& p
     for (std::size_t s = 0; s < served.size(); ++s)
       by_gt[static_cast<int>(
           read_integer(served[s], child_pointer(u.at("served_gts"), s), 0, 1 << 30))] =
-          read_vec(priv[s], child_pointer(u.at("private"), s), M);
-    rep.precoders[uk].common = read_vec(u.required("common"), u.at("common"), M);
+          read_vector(priv[s], child_pointer(u.at("private"), s), M);
+    rep.precoders[uk].common = read_vector(u.required("common"), u.at("common"), M);
     for (int i : problem.served[uk]) {
       const auto it = by_gt.find(i);
       if (it == by_gt.end())

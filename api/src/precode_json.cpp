@@ -31,6 +31,8 @@ std::complex<double> read_complex(const json& j, const std::string& ptr, const R
   return {read_number(j[0], child_pointer(ptr, 0), r), read_number(j[1], child_pointer(ptr, 1), r)};
 }
 
+}  // namespace
+
 CVec read_vector(const json& j, const std::string& ptr, int M, const RequestLimits& L) {
   if (!j.is_array())
     throw ApiError(ErrorCode::kInvalidType, ptr, ptr + " must be an array of [re, im] pairs");
@@ -44,6 +46,8 @@ CVec read_vector(const json& j, const std::string& ptr, int M, const RequestLimi
                         child_pointer(ptr, static_cast<std::size_t>(m)), L);
   return v;
 }
+
+namespace {
 
 // channels.gt[k][i] for every UAV-node pair.
 std::vector<std::vector<CVec>> read_channel_list(const json& j, const std::string& ptr, int K,
@@ -86,12 +90,15 @@ std::vector<Position> read_nodes(const ObjectReader& r, std::string_view key, in
   return out;
 }
 
-json complex_json(std::complex<double> c) { return json::array({c.real(), c.imag()}); }
+}  // namespace
+
 json vector_json(const CVec& v) {
   json a = json::array();
-  for (Eigen::Index m = 0; m < v.size(); ++m) a.push_back(complex_json(v[m]));
+  for (Eigen::Index m = 0; m < v.size(); ++m) a.push_back(json::array({v[m].real(), v[m].imag()}));
   return a;
 }
+
+namespace {
 
 // The problem members shared by /v1/precode and /v1/evaluate (everything but options, warm
 // start and precoders).

@@ -124,6 +124,17 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
       s.seed = seed;
       const auto t_run = Clock::now();
       double plan_ms_total = 0.0, precode_ms_total = 0.0;
+      // The policy's view of the swarm: only the UAV positions change from slot to slot.
+      api::PlanRequest pr;
+      pr.policy = o.policy;
+      pr.state.area_m = sc.params.area_m;
+      for (const auto& u : sc.uavs) {
+        pr.state.coverage_m.push_back(u.coverage_m);
+        pr.state.capacity.push_back(u.capacity);
+      }
+      for (const auto& g : sc.gts) pr.state.gts.push_back(g.position);
+      for (const auto& e : sc.eves) pr.state.eves.push_back(e.position);
+      pr.altitude_m = sc.params.altitude_m;
       while (!env.done()) {
         const int slot = env.state().slot;
         std::vector<int> actions;
@@ -133,17 +144,7 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
         } else if (method == "random") {
           actions = random_actions(env.action_space(), K, seed, slot);
         } else {
-          api::PlanRequest pr;
-          pr.policy = o.policy;
-          pr.state.area_m = sc.params.area_m;
           pr.state.uav_positions = env.state().uav_positions;
-          for (const auto& u : sc.uavs) {
-            pr.state.coverage_m.push_back(u.coverage_m);
-            pr.state.capacity.push_back(u.capacity);
-          }
-          for (const auto& g : sc.gts) pr.state.gts.push_back(g.position);
-          for (const auto& e : sc.eves) pr.state.eves.push_back(e.position);
-          pr.altitude_m = sc.params.altitude_m;
           const auto t0 = Clock::now();
           api::PlanReply reply;
           if (remote) {

@@ -1,5 +1,6 @@
 """Black-box harness for hetuav-server: starts the real binary on an ephemeral port, sends
 requests (http.client or raw sockets) and checks every response against openapi.yaml."""
+import copy
 import http.client
 import json
 import os
@@ -79,6 +80,13 @@ class Response:
     @property
     def content_type(self):
         return self.headers.get("content-type", "")
+
+
+def free_port():
+    """A loopback port nobody listens on now (bound, then released)."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 class Server:
@@ -171,6 +179,24 @@ class Server:
         if check:
             CONTRACT.check_response(method, path, resp.status, resp.content_type, resp.body)
         return resp
+
+    def through(self, port, proc, name, timeout=10, check=True):
+        """A view of this server through a proxy (nginx, prism) listening on `port`, once the
+        proxy answers /livez; fails if the proxy process `proc` exits first."""
+        front = copy.copy(self)
+        front.port = port
+        end = time.time() + timeout
+        while True:
+            try:
+                if front.get("/livez", check=check).status == 200:
+                    return front
+            except OSError:
+                pass
+            if proc.poll() is not None:
+                raise AssertionError(f"{name} exited")
+            if time.time() > end:
+                raise AssertionError(f"{name} did not come up")
+            time.sleep(0.05)
 
     def signal(self, sig):
         self.proc.send_signal(sig)

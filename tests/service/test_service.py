@@ -12,7 +12,7 @@ import threading
 import time
 import unittest
 
-from harness import CONTRACT, POLICY_DIR, SCENARIOS_DIR, Server
+from harness import CONTRACT, POLICY_DIR, SCENARIOS_DIR, Server, free_port
 
 SMALL = {
     "uavs": [{"position_m": [100, 100, 100], "coverage_m": 60, "capacity": 2},
@@ -502,7 +502,6 @@ class NginxTest(unittest.TestCase):
 
     def test_two_replicas_one_killed(self):
         import re
-        import socket
         import subprocess
         nginx = "/usr/sbin/nginx"
         if not os.path.exists(nginx):
@@ -512,9 +511,7 @@ class NginxTest(unittest.TestCase):
         a, b = Server("--no-access-log"), Server("--no-access-log")
         prefix = tempfile.mkdtemp(prefix="hetuav-nginx-")
         os.chmod(prefix, 0o755)
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            port = s.getsockname()[1]
+        port = free_port()
         with open(os.path.join(deploy, "hetuav.conf"), encoding="utf-8") as f:
             conf = f.read()
         conf = conf.replace("127.0.0.1:8081", f"127.0.0.1:{a.port}").replace("127.0.0.1:8082", f"127.0.0.1:{b.port}")
@@ -527,18 +524,7 @@ class NginxTest(unittest.TestCase):
         proc = subprocess.Popen([nginx, "-p", prefix, "-c", os.path.join(prefix, "nginx.conf"),
                                  "-g", "daemon off;"], stderr=subprocess.PIPE)
         try:
-            front = copy.copy(a)
-            front.port = port
-            end = time.time() + 10
-            while True:
-                try:
-                    if front.get("/livez").status == 200:
-                        break
-                except OSError:
-                    pass
-                self.assertIsNone(proc.poll(), "nginx exited")
-                self.assertLess(time.time(), end, "nginx did not come up")
-                time.sleep(0.05)
+            front = a.through(port, proc, "nginx")
             statuses = []
             stop = threading.Event()
 
@@ -649,33 +635,19 @@ class ContractProxyTest(unittest.TestCase):
 
     def test_traffic_through_prism(self):
         import re
-        import socket
         import subprocess
         root = os.path.dirname(os.path.abspath(os.environ.get("HETUAV_README", "../../README.md")))
         prism = os.path.join(root, "tools", "node", "node_modules", ".bin", "prism")
         if not os.path.exists(prism):
             self.skipTest("prism is not installed (scripts/setup installs it into tools/node)")
         srv = Server("--no-access-log")
-        with socket.socket() as s:
-            s.bind(("127.0.0.1", 0))
-            port = s.getsockname()[1]
+        port = free_port()
         log = open(os.path.join(srv.dir, "prism.log"), "w+")
         proc = subprocess.Popen([prism, "proxy", os.environ.get("HETUAV_OPENAPI", "../../openapi.yaml"),
                                  f"http://127.0.0.1:{srv.port}", "--errors", "-h", "127.0.0.1", "-p", str(port)],
                                 stdout=log, stderr=subprocess.STDOUT)
         try:
-            front = copy.copy(srv)
-            front.port = port
-            end = time.time() + 60
-            while True:
-                try:
-                    if front.get("/livez", check=False).status == 200:
-                        break
-                except OSError:
-                    pass
-                self.assertIsNone(proc.poll(), "prism exited")
-                self.assertLess(time.time(), end, "prism did not come up")
-                time.sleep(0.2)
+            front = srv.through(port, proc, "prism", timeout=60, check=False)
             pre = front.post("/v1/precode", SMALL)
             calls = [
                 ("GET", "/livez", None), ("GET", "/readyz", None), ("GET", "/metrics", None),

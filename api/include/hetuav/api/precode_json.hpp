@@ -57,6 +57,12 @@ EvaluateRequest parse_evaluate_request(const nlohmann::json& j, const RequestLim
 /// Rates, F, power use and constraint checks of the given precoders.
 nlohmann::json evaluate_response(const EvaluateRequest& request);
 
+/// A complex vector as a list of [re, im] pairs, and back: exactly M entries, each bounded by
+/// limits.max_channel_abs (ApiError with the pointer of the bad entry).
+nlohmann::json vector_json(const CVec& v);
+CVec read_vector(const nlohmann::json& j, const std::string& pointer, int M,
+                 const RequestLimits& limits = {});
+
 /// An RFC 9457 problem body for an error.
 nlohmann::json problem_json(const ApiError& e);
 
