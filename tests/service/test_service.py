@@ -235,6 +235,12 @@ class ServiceTest(unittest.TestCase):
             ("channels wrong GT count", {**GIVEN, "channels": {"gt": [[]], "eve": GIVEN["channels"]["eve"]}},
              "invalid_dimension", "/channels/gt/0"),
             ("channel_seed with channels", {**GIVEN, "channel_seed": 3}, "invalid_value", "/channel_seed"),
+            ("noise_w and noise_dbm", {**SMALL, "noise_w": 1e-14, "noise_dbm": -110}, "invalid_value",
+             "/noise_w"),
+            ("noise_w with a PSD", {**SMALL, "noise_w": 1e-14, "bandwidth_hz": 1e6}, "invalid_value",
+             "/noise_w"),
+            ("noise_w zero", {**SMALL, "noise_w": 0}, "out_of_range", "/noise_w"),
+            ("noise_w as a string", {**SMALL, "noise_w": "1e-14"}, "invalid_type", "/noise_w"),
             ("warm start shape", {**SMALL, "warm_start": {"uavs": [{"common": [[0, 0], [0, 0]], "private": []}]}},
              "invalid_dimension", "/warm_start/uavs"),
         ]
