@@ -2,3 +2,8 @@ add_executable(hetuav-bench precode_bench.cpp)
 target_link_libraries(hetuav-bench PRIVATE hetuav::core CLI11::CLI11 hetuav_warnings)
 add_executable(hetuav-bench-plan plan_bench.cpp)
 target_link_libraries(hetuav-bench-plan PRIVATE hetuav::core CLI11::CLI11 hetuav_warnings)
+if(TARGET hetuav_train)
+  # LibTorch's forward pass of the same weights, measured in the same run (issue 4's 2x target).
+  target_link_libraries(hetuav-bench-plan PRIVATE hetuav_train)
+  target_compile_definitions(hetuav-bench-plan PRIVATE HETUAV_BENCH_TORCH)
+endif()

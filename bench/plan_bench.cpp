@@ -13,6 +13,9 @@
 #include "hetuav/actor.hpp"
 #include "hetuav/random.hpp"
 #include "hetuav/scenario.hpp"
+#ifdef HETUAV_BENCH_TORCH
+#include "hetuav/train/nets.hpp"
+#endif
 
 namespace {
 using namespace hetuav;
@@ -37,10 +40,13 @@ int main(int argc, char** argv) {
   int reps = 500;
   app.add_option("--reps", reps, "Swarm decisions timed per scenario")->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+#ifdef HETUAV_BENCH_TORCH
+  torch::set_num_threads(2);
+#endif
   std::printf(
       "| scenario | UAVs | tokens per UAV | paper (ms) | median (ms) | p90 (ms) | paper / ours "
-      "|\n");
-  std::printf("|---|---|---|---|---|---|---|\n");
+      "| LibTorch per UAV median (ms) | LibTorch batched median (ms) | LibTorch best / ours |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
   for (const char* name : {"paper-4uav", "scale-10"}) {
     const Scenario sc = make_builtin_scenario(name, 30);
     SwarmState s;
@@ -53,7 +59,11 @@ int main(int argc, char** argv) {
     for (const auto& g : sc.gts) s.gts.push_back(g.position);
     for (const auto& e : sc.eves) s.eves.push_back(e.position);
     std::vector<ActorNetwork> nets;
-    for (std::size_t k = 0; k < sc.uavs.size(); ++k) nets.emplace_back(random_actor(k + 1));
+    std::vector<std::shared_ptr<const ActorWeights>> weights;
+    for (std::size_t k = 0; k < sc.uavs.size(); ++k) {
+      weights.push_back(random_actor(k + 1));
+      nets.emplace_back(weights.back());
+    }
     TokenMatrix tok;
     VecF logits;
     float sink = 0.0f;
@@ -72,11 +82,55 @@ int main(int argc, char** argv) {
     std::sort(ms.begin(), ms.end());
     const double med = ms[ms.size() / 2], p90 = ms[(ms.size() * 9) / 10];
     const double paper = std::string(name) == "paper-4uav" ? 15.27 : 16.12;
-    std::printf("| %s | %zu | %d | %.2f | %.3f | %.3f | %.1fx |%s\n", name, sc.uavs.size(),
-                s.tokens(), paper, med, p90, paper / med, sink == 12345.f ? " " : "");
+    std::string torch_cols = " n/a (built without LibTorch) | n/a | n/a |";
+#ifdef HETUAV_BENCH_TORCH
+    {
+      // The same weights in LibTorch: (a) one forward per UAV, as the engine does; (b) one
+      // batched forward over all UAVs (every UAV sees the same entity count here).
+      c10::InferenceMode guard;
+      std::vector<train::TokenNet> tnets;
+      for (const auto& w : weights) {
+        tnets.emplace_back(w->config);
+        train::load_actor_weights(tnets.back(), *w);
+        tnets.back()->eval();
+      }
+      std::vector<torch::Tensor> toks;
+      for (std::size_t k = 0; k < nets.size(); ++k) {
+        encode_observation(s, static_cast<int>(k), tok);
+        toks.push_back(train::tokens_tensor(tok));
+      }
+      const auto batch = torch::cat(toks, 0);
+      auto time_it = [&](auto&& f) {
+        std::vector<double> t;
+        for (int r = 0; r < reps / 2 + 10; ++r) {
+          const auto t0 = std::chrono::steady_clock::now();
+          f();
+          const double x =
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                  .count();
+          if (r >= 10) t.push_back(x);
+        }
+        std::sort(t.begin(), t.end());
+        return t[t.size() / 2];
+      };
+      const double per_uav = time_it([&] {
+        for (std::size_t k = 0; k < tnets.size(); ++k)
+          sink += tnets[k]->forward(toks[k])[0][0].item<float>();
+      });
+      const double batched = time_it([&] {
+        // One network for the whole batch: a lower bound on LibTorch's cost (per-UAV weights
+        // would need a forward per actor anyway).
+        sink += tnets[0]->forward(batch)[0][0].item<float>();
+      });
+      char buf[160];
+      std::snprintf(buf, sizeof buf, " %.3f | %.3f | %.1fx |", per_uav, batched,
+                    std::min(per_uav, batched) / med);
+      torch_cols = buf;
+    }
+#endif
+    std::printf("| %s | %zu | %d | %.2f | %.3f | %.3f | %.1fx |%s%s\n", name, sc.uavs.size(),
+                s.tokens(), paper, med, p90, paper / med, torch_cols.c_str(),
+                sink == 12345.f ? " " : "");
   }
-  std::printf(
-      "\nLibTorch's forward pass of the same weights is not measured yet (libtorch-dev is "
-      "not installed by scripts/setup; it comes with the trainer issue).\n");
   return 0;
 }

@@ -11,6 +11,7 @@ add_library(hetuav_core
   src/mrt.cpp
   src/environment.cpp
   src/simple_policies.cpp
+  src/expert.cpp
   src/observation.cpp
   src/actor.cpp
   src/s2dc.cpp

@@ -1,5 +1,8 @@
 add_subdirectory(unit)
 add_subdirectory(fuzz)
+if(TARGET hetuav_train)
+  add_subdirectory(train)
+endif()
 
 # The offline CLI end to end: a short episode must run and print its summary.
 add_test(NAME cli.episode_smoke

@@ -1,5 +1,6 @@
 #include "hetuav/api/policy_file.hpp"
 
+#include <bit>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -227,6 +228,108 @@ Policy load_policy_unchecked(const std::filesystem::path& manifest_path) {
 }
 
 }  // namespace
+
+std::filesystem::path write_policy(const std::filesystem::path& dir, const PolicyExport& p) {
+  static_assert(std::endian::native == std::endian::little, "safetensors are little-endian");
+  if (p.name.empty() || p.agents.empty() || p.uav_agent.empty() || p.test_vectors.empty())
+    throw PolicyError("write_policy: name, agents, uav_agent and test_vectors are required");
+  const ActorConfig& c = p.agents.front().config;
+  for (const int a : p.uav_agent)
+    if (a < 0 || a >= static_cast<int>(p.agents.size()))
+      throw PolicyError("write_policy: uav_agent names an unknown agent");
+  // Header: tensors sorted by name (as the loader expects nothing else, any order works).
+  std::map<std::string, std::pair<std::vector<int>, const float*>> tensors;
+  std::vector<ActorWeights> copies = p.agents;  // actor_tensor_data needs a mutable object
+  for (std::size_t a = 0; a < copies.size(); ++a) {
+    if (copies[a].config.d_model != c.d_model || copies[a].config.layers != c.layers ||
+        copies[a].config.actions != c.actions || copies[a].config.feedforward != c.feedforward ||
+        copies[a].config.mlp != c.mlp || copies[a].config.heads != c.heads)
+      throw PolicyError("write_policy: agents differ in architecture");
+    for (const auto& spec : actor_tensor_specs(c)) {
+      const float* d = actor_tensor_data(copies[a], spec.name);
+      if (!d) throw PolicyError("write_policy: missing tensor " + spec.name);
+      tensors["agents." + std::to_string(a) + "." + spec.name] = {spec.shape, d};
+    }
+  }
+  json header = json::object();
+  std::uint64_t offset = 0;
+  for (const auto& [name, t] : tensors) {
+    std::uint64_t count = 1;
+    for (const int d : t.first) count *= static_cast<std::uint64_t>(d);
+    header[name] = {
+        {"dtype", "F32"}, {"shape", t.first}, {"data_offsets", {offset, offset + 4 * count}}};
+    offset += 4 * count;
+  }
+  header["__metadata__"] = {{"format", "hetuav-policy"}};
+  std::string h = header.dump();
+  h.append((8 - h.size() % 8) % 8, ' ');
+  std::string body(8, '\0');
+  std::uint64_t n = h.size();
+  for (int i = 0; i < 8; ++i)
+    body[static_cast<std::size_t>(i)] = static_cast<char>((n >> (8 * i)) & 0xff);
+  body += h;
+  body.reserve(body.size() + offset);
+  for (const auto& [name, t] : tensors) {
+    std::uint64_t count = 1;
+    for (const int d : t.first) count *= static_cast<std::uint64_t>(d);
+    body.append(reinterpret_cast<const char*>(t.second), 4 * count);
+  }
+
+  json vectors = json::array();
+  for (const auto& v : p.test_vectors) {
+    json rows = json::array();
+    for (Eigen::Index r = 0; r < v.tokens.rows(); ++r) {
+      json row = json::array();
+      for (Eigen::Index col = 0; col < v.tokens.cols(); ++col) row.push_back(v.tokens(r, col));
+      rows.push_back(std::move(row));
+    }
+    vectors.push_back({{"agent", v.agent}, {"tokens", std::move(rows)}, {"logits", v.logits}});
+  }
+  json mlp = c.mlp;
+  const json manifest = {
+      {"name", p.name},
+      {"version", p.version},
+      {"sha256", sha256_hex(body)},
+      {"architecture",
+       {{"features", c.features},
+        {"d_model", c.d_model},
+        {"heads", c.heads},
+        {"layers", c.layers},
+        {"feedforward", c.feedforward},
+        {"mlp", mlp},
+        {"actions", c.actions},
+        {"norm", "post"},
+        {"layer_norm_eps", 1e-5},
+        {"activation", "relu"}}},
+      {"action_encoding",
+       {{"speed_levels_mps", p.speed_levels_mps},
+        {"directions", {"+y", "-y", "-x", "+x", "still"}},
+        {"index", "speed_level * 5 + direction"}}},
+      {"observation", {{"features", c.features}, {"layout", "hetuav-tokens-v1"}}},
+      {"agents", static_cast<int>(p.agents.size())},
+      {"uav_agent", p.uav_agent},
+      {"scenario", p.scenario},
+      {"recipe", p.recipe},
+      {"test_vectors", std::move(vectors)}};
+
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  auto put = [&](const std::filesystem::path& path, const std::string& bytes) {
+    const std::filesystem::path tmp = path.string() + ".tmp";
+    {
+      std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+      f.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+      if (!f) throw PolicyError("write_policy: cannot write " + tmp.string());
+    }
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) throw PolicyError("write_policy: cannot rename " + tmp.string() + ": " + ec.message());
+  };
+  const auto st = dir / (p.name + ".safetensors");
+  const auto mf = dir / (p.name + ".json");
+  put(st, body);
+  put(mf, manifest.dump(1));
+  return mf;
+}
 
 PolicyRegistry PolicyRegistry::load_dir(const std::filesystem::path& dir) {
   PolicyRegistry r;

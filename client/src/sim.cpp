@@ -18,6 +18,8 @@
 #include "hetuav/baselines.hpp"
 #include "hetuav/client/client.hpp"
 #include "hetuav/environment.hpp"
+#include "hetuav/expert.hpp"
+#include "hetuav/observation.hpp"
 #include "hetuav/simple_policies.hpp"
 
 #ifndef HETUAV_SCENARIOS_DIR
@@ -63,8 +65,8 @@ void SimOptions::validate() const {
   require(!seeds.empty(), "--seeds is empty");
   require(!methods.empty(), "--methods is empty");
   for (const auto& m : methods) {
-    require(m == "policy" || m == "hover" || m == "random",
-            "unknown method '" + m + "' (available: policy, hover, random)");
+    require(m == "policy" || m == "expert" || m == "hover" || m == "random",
+            "unknown method '" + m + "' (available: policy, expert, hover, random)");
     if (m == "policy") {
       require(!policy.empty(), "the policy method needs --policy NAME");
       require(!server.empty() || !policies_dir.empty(),
@@ -76,6 +78,7 @@ void SimOptions::validate() const {
           "unknown precoder '" + precoder + "' (available: s2dc, mrt, zf, direct)");
   require(!out_dir.empty(), "--out is empty");
   if (deadline_ms) require(*deadline_ms > 0, "--deadline-ms must be positive");
+  require(max_iterations >= 1, "--max-iterations must be >= 1");
 }
 
 std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
@@ -103,8 +106,10 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
 
   MethodOptions mo;
   mo.deadline_ms = o.deadline_ms;
+  mo.max_iterations = o.max_iterations;
   std::vector<RunSummary> runs;
   const int K = static_cast<int>(sc.uavs.size());
+  const HeuristicExpert expert(sc);
   for (const auto& method : o.methods) {
     for (const auto seed : o.seeds) {
       std::shared_ptr<Precoder> inner =
@@ -127,13 +132,7 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
       // The policy's view of the swarm: only the UAV positions change from slot to slot.
       api::PlanRequest pr;
       pr.policy = o.policy;
-      pr.state.area_m = sc.params.area_m;
-      for (const auto& u : sc.uavs) {
-        pr.state.coverage_m.push_back(u.coverage_m);
-        pr.state.capacity.push_back(u.capacity);
-      }
-      for (const auto& g : sc.gts) pr.state.gts.push_back(g.position);
-      for (const auto& e : sc.eves) pr.state.eves.push_back(e.position);
+      pr.state = swarm_state(sc, env.state().uav_positions);
       pr.altitude_m = sc.params.altitude_m;
       while (!env.done()) {
         const int slot = env.state().slot;
@@ -143,6 +142,10 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
           actions = hover_actions(env.action_space(), K);
         } else if (method == "random") {
           actions = random_actions(env.action_space(), K, seed, slot);
+        } else if (method == "expert") {
+          const auto t0 = Clock::now();
+          actions = expert.act(env.state().uav_positions);
+          plan_ms = ms_since(t0);
         } else {
           pr.state.uav_positions = env.state().uav_positions;
           const auto t0 = Clock::now();
@@ -225,9 +228,10 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
       log << line;
     }
   }
-  json js = {{"scenario", sc.name},      {"mode", remote ? "server" : "local"},
-             {"server", o.server},       {"precoder", o.precoder},
-             {"slots", sc.params.slots}, {"runs", json::array()}};
+  json js = {
+      {"scenario", sc.name},    {"mode", remote ? "server" : "local"}, {"server", o.server},
+      {"precoder", o.precoder}, {"max_iterations", o.max_iterations},  {"slots", sc.params.slots},
+      {"runs", json::array()}};
   for (const auto& s : runs)
     js["runs"].push_back({{"method", s.method},
                           {"seed", s.seed},

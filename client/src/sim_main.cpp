@@ -10,13 +10,17 @@ int main(int argc, char** argv) {
   app.add_option("--scenario", o.scenario, "Scenario name or JSON file")->capture_default_str();
   app.add_option("--scenarios-dir", o.scenarios_dir, "Directory of named scenarios");
   app.add_option("--seeds", o.seeds, "Channel/motion seeds, e.g. 30,40,50,60")->delimiter(',');
-  app.add_option("--methods", o.methods, "policy, hover, random (comma separated)")->delimiter(',');
+  app.add_option("--methods", o.methods, "policy, expert, hover, random (comma separated)")
+      ->delimiter(',');
   app.add_option("--policy", o.policy, "Policy name for the policy method");
   app.add_option("--policies", o.policies_dir, "Policy directory (--local policy method)");
   app.add_option("--slots", o.slots, "Slots per episode (default: the scenario's)");
   app.add_option("--out", o.out_dir, "Output directory")->capture_default_str();
   app.add_option("--precoder", o.precoder, "s2dc | mrt | zf | direct")->capture_default_str();
   app.add_option("--deadline-ms", o.deadline_ms, "Per-slot precoding deadline");
+  app.add_option("--max-iterations", o.max_iterations,
+                 "Precoder iteration budget (S2DC: DC iterations)")
+      ->capture_default_str();
   auto* server =
       app.add_option("--server", o.server, "Service base URL, e.g. http://127.0.0.1:8080");
   bool local = false;

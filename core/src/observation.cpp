@@ -4,6 +4,21 @@
 
 namespace hetuav {
 
+SwarmState swarm_state(const Scenario& sc, const std::vector<Vec2>& positions) {
+  if (positions.size() != sc.uavs.size())
+    throw std::invalid_argument("swarm_state: one position per UAV expected");
+  SwarmState s;
+  s.area_m = sc.params.area_m;
+  s.uav_positions = positions;
+  for (const auto& u : sc.uavs) {
+    s.coverage_m.push_back(u.coverage_m);
+    s.capacity.push_back(u.capacity);
+  }
+  for (const auto& g : sc.gts) s.gts.push_back(g.position);
+  for (const auto& e : sc.eves) s.eves.push_back(e.position);
+  return s;
+}
+
 void encode_observation(const SwarmState& s, int k, TokenMatrix& out) {
   out.resize(s.tokens(), kTokenFeatures);
   encode_observation_into(s, k, out);

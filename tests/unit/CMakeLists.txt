@@ -11,6 +11,7 @@ add_executable(unit_tests
   test_baselines.cpp
   test_precode_json.cpp
   test_policy.cpp
+  test_expert.cpp
 )
 target_link_libraries(unit_tests PRIVATE hetuav_cli hetuav::api hetuav::core GTest::gtest_main
   hetuav_warnings)

@@ -31,6 +31,9 @@ struct SwarmState {
   int tokens() const { return static_cast<int>(uav_positions.size() + gts.size() + eves.size()); }
 };
 
+/// The swarm view of a scenario with the UAVs at `positions` (one per UAV of the scenario).
+SwarmState swarm_state(const Scenario& scenario, const std::vector<Vec2>& positions);
+
 /// Writes UAV k's tokens into `out` (resized to tokens() x kTokenFeatures).
 void encode_observation(const SwarmState& state, int k, TokenMatrix& out);
 /// The same into the first rows of `buffer`, which only ever grows (no allocation once it has

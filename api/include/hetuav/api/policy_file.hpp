@@ -39,6 +39,27 @@ struct Policy {
 /// Loads <dir>/<name>.safetensors + <dir>/<name>.json and checks the test vectors.
 Policy load_policy(const std::filesystem::path& manifest_path);
 
+/// What a trainer exports: the manifest fields, one actor per agent, and test vectors (tokens ->
+/// the trainer's logits) that the loader will check against the Eigen engine.
+struct PolicyExport {
+  std::string name, version, scenario;
+  std::vector<double> speed_levels_mps;
+  std::vector<int> uav_agent;                        ///< which agent drives UAV k
+  std::vector<ActorWeights> agents;                  ///< all with the same config
+  nlohmann::json recipe = nlohmann::json::object();  ///< how it was made (free form)
+  struct TestVector {
+    int agent = 0;
+    TokenMatrix tokens;
+    std::vector<float> logits;
+  };
+  std::vector<TestVector> test_vectors;
+};
+
+/// Writes <dir>/<name>.safetensors and <dir>/<name>.json (each to a temporary file renamed into
+/// place, so a reload never sees half a file) and returns the manifest path. Throws PolicyError
+/// on an inconsistent export or an I/O failure.
+std::filesystem::path write_policy(const std::filesystem::path& dir, const PolicyExport& p);
+
 /// Lower-case hex SHA-256 of a byte string.
 std::string sha256_hex(std::string_view bytes);
 

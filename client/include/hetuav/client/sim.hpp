@@ -16,7 +16,7 @@ struct SimOptions {
   std::string scenario = "paper-4uav";  ///< name (scenarios_dir) or JSON file
   std::string scenarios_dir;            ///< default: the source tree's scenarios/
   std::vector<std::uint64_t> seeds = {30};
-  std::vector<std::string> methods = {"hover"};  ///< policy, hover, random
+  std::vector<std::string> methods = {"hover"};  ///< policy, expert, hover, random
   std::string policy;                            ///< for the policy method
   std::string policies_dir;                      ///< --local policy method: where it lives
   int slots = 0;                                 ///< 0: the scenario's N_T
@@ -24,6 +24,7 @@ struct SimOptions {
   std::string server;  ///< base URL; empty = local
   std::string precoder = "s2dc";
   std::optional<double> deadline_ms;  ///< per precode
+  int max_iterations = 30;            ///< precoder iteration budget (MethodOptions)
   bool progress = true;               ///< a progress line on a terminal (never when not a TTY)
   void validate() const;              ///< throws std::invalid_argument naming the field
 };

@@ -1,0 +1,35 @@
+// The LLM-HeMARL pipeline stages over a TrainConfig. Files under config.out:
+//   dataset[-SHARD].jsonl   expert transitions (replay.hpp documents the format)
+//   llm-log[-SHARD].jsonl   per LLM decision: prompt hash, reasoning, answer, attempts, fallback
+//   distilled.pt, distill.csv         CQL distillation checkpoint and log
+//   <run>/checkpoint.pt, <run>/adapt.csv   online ISAC (run = guided | scratch), resumable
+//   policies/<name>.{json,safetensors}     exported policies
+//   eval/                                  hetuav-sim outputs of the comparison
+#pragma once
+
+#include <filesystem>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "hetuav/train/config.hpp"
+
+namespace hetuav::train {
+
+/// Expert episodes e with e % shards == shard (channel seed expert_seed_base + e).
+void collect(const TrainConfig& c, std::ostream& log, int shard = 0, int shards = 1);
+/// Discrete CQL + SAC actor loss per UAV on every dataset*.jsonl under out.
+void distill(const TrainConfig& c, std::ostream& log);
+/// Online ISAC: run "guided" starts from distilled.pt, run "scratch" from random networks
+/// (the ISAC-S2DC baseline). Continues from <run>/checkpoint.pt when it exists.
+void adapt(const TrainConfig& c, const std::string& run, std::ostream& log);
+/// Exports the actors of a checkpoint (distilled.pt or <run>/checkpoint.pt) as a policy; the
+/// written file is loaded back (the loader checks the LibTorch test vectors on the Eigen engine).
+std::filesystem::path export_policy(const TrainConfig& c, const std::filesystem::path& checkpoint,
+                                    const std::string& name, std::ostream& log);
+/// Episodes of the scenario for `seeds`: every exported policy under out/policies plus the
+/// heuristic expert, hover and random; writes out/eval/{summary.json,summary.md}.
+void evaluate(const TrainConfig& c, const std::vector<std::uint64_t>& seeds,
+              const std::vector<std::string>& policies, std::ostream& log);
+
+}  // namespace hetuav::train

@@ -1,0 +1,448 @@
+#include "hetuav/train/pipeline.hpp"
+
+#include <dlfcn.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <random>
+#include <stdexcept>
+
+#include "hetuav/api/policy_file.hpp"
+#include "hetuav/api/scenario_json.hpp"
+#include "hetuav/baselines.hpp"
+#include "hetuav/client/sim.hpp"
+#include "hetuav/environment.hpp"
+#include "hetuav/expert.hpp"
+#include "hetuav/random.hpp"
+#include "hetuav/train/llm_expert.hpp"
+#include "hetuav/train/replay.hpp"
+
+namespace fs = std::filesystem;
+
+namespace hetuav::train {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double secs_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+Scenario load_scenario(const TrainConfig& c) {
+  return api::resolve_scenario(c.scenario, fs::path(HETUAV_SCENARIOS_DIR));
+}
+
+std::shared_ptr<Precoder> reward_precoder(const TrainConfig& c) {
+  MethodOptions mo;
+  mo.max_iterations = c.precoder_max_iterations;
+  return std::shared_ptr<Precoder>(make_precoder(c.precoder, mo));
+}
+
+/// A progress line on a terminal (stderr), nothing otherwise.
+class Progress {
+ public:
+  Progress() : tty_(isatty(STDERR_FILENO) != 0) {}
+  void show(const std::string& line) {
+    if (tty_) std::fprintf(stderr, "\r%-100s", line.c_str());
+  }
+  ~Progress() {
+    if (tty_) std::fprintf(stderr, "\n");
+  }
+
+ private:
+  bool tty_;
+};
+
+/// One agent per UAV, saved and loaded as one archive.
+struct Team {
+  std::vector<std::unique_ptr<SacAgent>> agents;
+  Team(const SacConfig& sc, int uavs) {
+    for (int k = 0; k < uavs; ++k) agents.push_back(std::make_unique<SacAgent>(sc));
+  }
+  void save(const fs::path& path, std::int64_t episode, const std::vector<ReplayBuffer>* buffers) {
+    torch::serialize::OutputArchive ar;
+    for (std::size_t k = 0; k < agents.size(); ++k) {
+      torch::serialize::OutputArchive sub;
+      agents[k]->save(sub);
+      ar.write("agent" + std::to_string(k), sub);
+      if (buffers) {
+        torch::serialize::OutputArchive b;
+        (*buffers)[k].save(b);
+        ar.write("buffer" + std::to_string(k), b);
+      }
+    }
+    ar.write("episode", torch::tensor(episode));
+    ar.write("agents", torch::tensor(static_cast<std::int64_t>(agents.size())));
+    const fs::path tmp = path.string() + ".tmp";
+    ar.save_to(tmp.string());
+    fs::rename(tmp, path);
+  }
+  /// Returns the episode counter stored in the file.
+  std::int64_t load(const fs::path& path, std::vector<ReplayBuffer>* buffers) {
+    torch::serialize::InputArchive ar;
+    ar.load_from(path.string());
+    torch::Tensor n;
+    ar.read("agents", n);
+    if (n.item<std::int64_t>() != static_cast<std::int64_t>(agents.size()))
+      throw std::runtime_error(path.string() + ": has " + std::to_string(n.item<std::int64_t>()) +
+                               " agents, the scenario has " + std::to_string(agents.size()) +
+                               " UAVs");
+    for (std::size_t k = 0; k < agents.size(); ++k) {
+      torch::serialize::InputArchive sub;
+      ar.read("agent" + std::to_string(k), sub);
+      agents[k]->load(sub);
+      if (buffers) {
+        torch::serialize::InputArchive b;
+        if (ar.try_read("buffer" + std::to_string(k), b)) (*buffers)[k].load(b);
+      }
+    }
+    torch::Tensor e;
+    ar.read("episode", e);
+    return e.item<std::int64_t>();
+  }
+};
+
+std::vector<fs::path> dataset_files(const fs::path& out) {
+  std::vector<fs::path> files;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(out, ec)) {
+    const std::string f = e.path().filename().string();
+    if (f.rfind("dataset", 0) == 0 && e.path().extension() == ".jsonl") files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+Transition to_transition(int episode, std::uint64_t seed, const std::vector<Vec2>& before,
+                         const StepResult& r, const std::string& source) {
+  Transition t;
+  t.episode = episode;
+  t.seed = seed;
+  t.slot = r.slot;
+  t.positions = before;
+  t.next_positions = r.positions;
+  for (const auto& a : r.actions) t.actions.push_back(a.index);
+  t.rewards = r.rewards;
+  t.done = r.done;
+  t.r_sr = r.r_sr;
+  t.objective = r.objective;
+  for (const double e : r.energy_j) t.energy_j += e;
+  t.precode_status = std::string(to_string(r.precode.status));
+  t.source = source;
+  return t;
+}
+
+void set_threads(const TrainConfig& c) {
+  // OpenBLAS (LibTorch's BLAS on Debian) starts its own thread pool at load time; with
+  // LibTorch's threads on top, 2 cores are oversubscribed (measured: a distillation update
+  // 25 % slower). Its pool follows the configured thread count when the library is present.
+  using SetThreads = void (*)(int);
+  if (auto* f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads")))
+    f(c.threads);
+  torch::set_num_threads(c.threads);
+  torch::manual_seed(c.seed);
+}
+
+}  // namespace
+
+void collect(const TrainConfig& c, std::ostream& log, int shard, int shards) {
+  if (shards < 1 || shard < 0 || shard >= shards)
+    throw std::invalid_argument("collect: shard must be in 0..shards-1");
+  const Scenario sc = load_scenario(c);
+  const int K = static_cast<int>(sc.uavs.size());
+  fs::create_directories(c.out);
+  std::string suffix;  // (not "-" + to_string: GCC 12's -Wrestrict false positive)
+  if (shards > 1) suffix = std::string("-").append(std::to_string(shard));
+  const fs::path path = fs::path(c.out) / ("dataset" + suffix + ".jsonl");
+  std::ofstream out(path, std::ios::trunc);
+  if (!out) throw std::runtime_error("cannot write " + path.string());
+  std::ofstream llm_log;
+  const std::string source = c.expert == "llm" ? "llm:" + c.llm.model : "heuristic";
+  write_dataset_header(out, {sc.name, source, c.precoder, K});
+  HeuristicExpert heuristic(sc);
+  std::unique_ptr<LlmExpert> llm;
+  if (c.expert == "llm") {
+    llm = std::make_unique<LlmExpert>(sc, c.llm);
+    llm_log.open(fs::path(c.out) / ("llm-log" + suffix + ".jsonl"), std::ios::trunc);
+  }
+  const ActionSpace space(sc.params);
+  Environment env(sc, reward_precoder(c));
+  Progress progress;
+  const auto t0 = Clock::now();
+  int done_eps = 0, fallbacks = 0;
+  for (int e = shard; e < c.expert_episodes; e += shards) {
+    const std::uint64_t seed = c.expert_seed_base + static_cast<std::uint64_t>(e);
+    env.reset(seed);
+    double ret = 0.0;
+    while (!env.done()) {
+      const int slot = env.state().slot;
+      const std::vector<Vec2> before = env.state().uav_positions;
+      std::vector<int> actions;
+      if (llm) {
+        const auto d = llm->act(before, slot);
+        actions = d.actions;
+        fallbacks += d.fallback ? 1 : 0;
+        llm_log << nlohmann::json{{"episode", e},
+                                  {"slot", slot},
+                                  {"prompt_sha256", d.prompt_sha256},
+                                  {"reasoning", d.reasoning},
+                                  {"answer", d.answer},
+                                  {"actions", d.actions},
+                                  {"attempts", d.attempts},
+                                  {"cached", d.cached},
+                                  {"fallback", d.fallback},
+                                  {"error", d.error}}
+                       .dump()
+                << "\n";
+      } else {
+        actions = heuristic.act(before);
+      }
+      // Exploration around the expert: per UAV and slot, a uniform random action with
+      // probability epsilon (keyed stream, so a dataset is reproducible).
+      for (int k = 0; k < K; ++k) {
+        Rng rng = Rng::keyed({0x434f4c4c /* "COLL" */, seed, static_cast<std::uint64_t>(slot),
+                              static_cast<std::uint64_t>(k)});
+        if (rng.uniform() < c.expert_epsilon)
+          actions[static_cast<std::size_t>(k)] =
+              static_cast<int>(rng.uniform_int(0, space.size() - 1));
+      }
+      const StepResult r = env.step(actions);
+      write_transition(out, to_transition(e, seed, before, r, source));
+      for (const double x : r.rewards) ret += x / K;
+      char line[160];
+      std::snprintf(line, sizeof line, "collect episode %d/%d slot %d/%d  %.1f s", e + 1,
+                    c.expert_episodes, r.slot + 1, sc.params.slots, secs_since(t0));
+      progress.show(line);
+    }
+    out.flush();
+    ++done_eps;
+    log << "collect: episode " << e << " (seed " << seed << ") return " << ret << ", "
+        << secs_since(t0) << " s\n";
+  }
+  log << "collect: " << done_eps << " episodes -> " << path.string();
+  if (llm) log << " (" << fallbacks << " decisions fell back to the heuristic)";
+  log << "\n";
+}
+
+void distill(const TrainConfig& c, std::ostream& log) {
+  set_threads(c);
+  const Scenario sc = load_scenario(c);
+  const int K = static_cast<int>(sc.uavs.size());
+  const int n = static_cast<int>(sc.uavs.size() + sc.gts.size() + sc.eves.size());
+  const auto files = dataset_files(c.out);
+  if (files.empty())
+    throw std::runtime_error("distill: no dataset*.jsonl under " + c.out + " (run collect)");
+  std::size_t total = 0;
+  for (const auto& f : files) total += read_dataset(f, nullptr, K).size();
+  std::vector<ReplayBuffer> data;
+  for (int k = 0; k < K; ++k)
+    data.emplace_back(static_cast<int>(std::max<std::size_t>(total, 1)), n, kTokenFeatures);
+  for (const auto& f : files)
+    for (const auto& t : read_dataset(f, nullptr, K)) push_transitions(sc, t, data);
+  log << "distill: " << total << " slots x " << K << " UAVs from " << files.size() << " file(s)\n";
+  Team team(c.sac, K);
+  std::mt19937_64 rng(c.seed);
+  std::ofstream csv(fs::path(c.out) / "distill.csv", std::ios::trunc);
+  csv << "update,agent,q_loss,cql,actor_loss,entropy,agreement,alpha\n";
+  Progress progress;
+  const auto t0 = Clock::now();
+  for (int u = 0; u < c.distill_updates; ++u) {
+    double agree = 0.0;
+    for (int k = 0; k < K; ++k) {
+      const auto st = team.agents[static_cast<std::size_t>(k)]->update(
+          data[static_cast<std::size_t>(k)].sample(c.distill_batch, rng), c.cql_beta, false);
+      csv << u << "," << k << "," << st.q_loss << "," << st.cql << "," << st.actor_loss << ","
+          << st.entropy << "," << st.agreement << "," << st.alpha << "\n";
+      agree += st.agreement / K;
+    }
+    char line[160];
+    std::snprintf(line, sizeof line, "distill update %d/%d  agreement %.2f  %.1f s", u + 1,
+                  c.distill_updates, agree, secs_since(t0));
+    progress.show(line);
+    if ((u + 1) % 50 == 0 || u + 1 == c.distill_updates)
+      log << "distill: update " << u + 1 << " agreement with the expert " << agree << ", "
+          << secs_since(t0) << " s\n";
+  }
+  team.save(fs::path(c.out) / "distilled.pt", 0, nullptr);
+  log << "distill: wrote " << (fs::path(c.out) / "distilled.pt").string() << " in "
+      << secs_since(t0) << " s\n";
+}
+
+void adapt(const TrainConfig& c, const std::string& run, std::ostream& log) {
+  if (run != "guided" && run != "scratch")
+    throw std::invalid_argument("adapt: run must be guided or scratch");
+  set_threads(c);
+  const Scenario sc = load_scenario(c);
+  const int K = static_cast<int>(sc.uavs.size());
+  const int n = static_cast<int>(sc.uavs.size() + sc.gts.size() + sc.eves.size());
+  const fs::path dir = fs::path(c.out) / run;
+  fs::create_directories(dir);
+  const fs::path ckpt = dir / "checkpoint.pt";
+  Team team(c.sac, K);
+  std::vector<ReplayBuffer> buffers;
+  for (int k = 0; k < K; ++k) buffers.emplace_back(c.buffer, n, kTokenFeatures);
+  std::int64_t start = 0;
+  const bool resume = fs::exists(ckpt);
+  if (resume) {
+    start = team.load(ckpt, &buffers);
+    log << "adapt " << run << ": resuming at episode " << start << " from " << ckpt.string()
+        << "\n";
+  } else if (run == "guided") {
+    const fs::path d = fs::path(c.out) / "distilled.pt";
+    if (!fs::exists(d))
+      throw std::runtime_error("adapt guided: " + d.string() + " missing (run distill)");
+    team.load(d, nullptr);
+  }
+  std::ofstream csv(dir / "adapt.csv", resume ? std::ios::app : std::ios::trunc);
+  if (!resume)
+    csv << "episode,seed,reward,cumulative_secrecy_bps_hz,energy_j,collisions,out_of_area,alpha,"
+           "entropy,q_loss,wall_s\n";
+  Environment env(sc, reward_precoder(c));
+  torch::Generator gen = at::detail::createCPUGenerator(c.seed * 7919 + (run == "guided" ? 1 : 2));
+  std::mt19937_64 rng(c.seed * 104729 + static_cast<std::uint64_t>(start));
+  Progress progress;
+  const auto t0 = Clock::now();
+  TokenMatrix tok;
+  for (std::int64_t e = start; e < c.adapt_episodes; ++e) {
+    const auto te = Clock::now();
+    const std::uint64_t seed = c.adapt_seed_base + static_cast<std::uint64_t>(e);
+    env.reset(seed);
+    double ent = 0.0, qloss = 0.0;
+    int updates = 0;
+    while (!env.done()) {
+      const std::vector<Vec2> before = env.state().uav_positions;
+      const SwarmState s = swarm_state(sc, before);
+      std::vector<int> actions;
+      for (int k = 0; k < K; ++k) {
+        encode_observation(s, k, tok);
+        actions.push_back(team.agents[static_cast<std::size_t>(k)]->act(tok, false, gen));
+      }
+      const StepResult r = env.step(actions);
+      push_transitions(sc, to_transition(static_cast<int>(e), seed, before, r, run), buffers);
+      if (buffers[0].size() >= c.adapt_batch) {
+        for (int u = 0; u < c.updates_per_slot; ++u)
+          for (int k = 0; k < K; ++k) {
+            const auto st = team.agents[static_cast<std::size_t>(k)]->update(
+                buffers[static_cast<std::size_t>(k)].sample(c.adapt_batch, rng), 0.0, true);
+            ent += st.entropy;
+            qloss += st.q_loss;
+            ++updates;
+          }
+      }
+      char line[160];
+      std::snprintf(line, sizeof line, "adapt %s episode %lld/%d slot %d/%d  %.1f s", run.c_str(),
+                    static_cast<long long>(e + 1), c.adapt_episodes, r.slot + 1, sc.params.slots,
+                    secs_since(t0));
+      progress.show(line);
+    }
+    const auto& T = env.totals();
+    double alpha = 0.0;
+    for (const auto& a : team.agents) alpha += a->alpha() / K;
+    csv << e << "," << seed << "," << T.reward << "," << T.cumulative_secrecy << "," << T.energy_j
+        << "," << T.collisions << "," << T.out_of_area << "," << alpha << ","
+        << (updates ? ent / updates : 0.0) << "," << (updates ? qloss / updates : 0.0) << ","
+        << secs_since(te) << "\n";
+    csv.flush();
+    log << "adapt " << run << ": episode " << e << " reward " << T.reward << " secrecy "
+        << T.cumulative_secrecy << " energy " << T.energy_j << " alpha " << alpha << ", "
+        << secs_since(te) << " s\n";
+    if ((e + 1) % c.checkpoint_every == 0 || e + 1 == c.adapt_episodes)
+      team.save(ckpt, e + 1, &buffers);
+  }
+  if (!fs::exists(ckpt)) team.save(ckpt, start, &buffers);
+}
+
+fs::path export_policy(const TrainConfig& c, const fs::path& checkpoint, const std::string& name,
+                       std::ostream& log) {
+  set_threads(c);
+  const Scenario sc = load_scenario(c);
+  const int K = static_cast<int>(sc.uavs.size());
+  Team team(c.sac, K);
+  team.load(checkpoint, nullptr);
+  api::PolicyExport p;
+  p.name = name;
+  p.version = c.policy_version;
+  p.scenario = sc.name;
+  p.speed_levels_mps = ActionSpace(sc.params).speed_levels();
+  for (int k = 0; k < K; ++k) {
+    p.uav_agent.push_back(k);
+    p.agents.push_back(to_actor_weights(team.agents[static_cast<std::size_t>(k)]->actor()));
+  }
+  p.recipe = to_json(c);
+  p.recipe["checkpoint"] = checkpoint.filename().string();
+  // Test vectors: each agent's observation at the start and after a few random moves, plus a
+  // smaller swarm view (fewer GTs and Eves): the engine must agree on any entity count.
+  std::mt19937_64 rng(c.seed);
+  std::uniform_real_distribution<double> U(0.0, sc.params.area_m);
+  torch::NoGradGuard ng;
+  for (int k = 0; k < K; ++k) {
+    for (int v = 0; v < 3; ++v) {
+      std::vector<Vec2> pos;
+      for (const auto& u : sc.uavs) pos.push_back(v == 0 ? u.position : Vec2(U(rng), U(rng)));
+      SwarmState s = swarm_state(sc, pos);
+      if (v == 2) {
+        s.gts.resize(std::min<std::size_t>(s.gts.size(), 5));
+        s.eves.resize(std::min<std::size_t>(s.eves.size(), 1));
+      }
+      api::PolicyExport::TestVector tv;
+      tv.agent = k;
+      encode_observation(s, k, tv.tokens);
+      const auto logits = team.agents[static_cast<std::size_t>(k)]
+                              ->actor()
+                              ->forward(tokens_tensor(tv.tokens))[0]
+                              .contiguous();
+      tv.logits.assign(logits.data_ptr<float>(), logits.data_ptr<float>() + logits.numel());
+      p.test_vectors.push_back(std::move(tv));
+    }
+  }
+  const fs::path dir = fs::path(c.out) / "policies";
+  const fs::path manifest = api::write_policy(dir, p);
+  (void)api::load_policy(manifest);  // the loader's own checks, test vectors included
+  log << "export: " << manifest.string() << " (" << K << " agents, test vectors verified)\n";
+  return manifest;
+}
+
+void evaluate(const TrainConfig& c, const std::vector<std::uint64_t>& seeds,
+              const std::vector<std::string>& policies, std::ostream& log) {
+  const fs::path out = fs::path(c.out) / "eval";
+  std::vector<client::RunSummary> all;
+  auto run = [&](const std::vector<std::string>& methods, const std::string& policy) {
+    client::SimOptions o;
+    o.scenario = c.scenario;
+    o.seeds = seeds;
+    o.methods = methods;
+    o.policy = policy;
+    o.policies_dir = (fs::path(c.out) / "policies").string();
+    o.out_dir = (out / (policy.empty() ? "baselines" : policy)).string();
+    o.precoder = c.precoder;
+    o.max_iterations = c.precoder_max_iterations;
+    fs::create_directories(o.out_dir);
+    auto runs = client::run_sim(o, log);
+    for (auto& r : runs) {
+      if (r.method == "policy") r.method = policy;
+      all.push_back(r);
+    }
+  };
+  for (const auto& p : policies) run({"policy"}, p);
+  run({"expert", "hover", "random"}, "");
+  const std::string table = client::summary_table(all);
+  fs::create_directories(out);
+  std::ofstream(out / "summary.md") << table;
+  nlohmann::json js = nlohmann::json::array();
+  for (const auto& r : all)
+    js.push_back({{"method", r.method},
+                  {"seed", r.seed},
+                  {"reward", r.reward},
+                  {"cumulative_secrecy_bps_hz", r.cumulative_secrecy_bps_hz},
+                  {"energy_j", r.energy_j},
+                  {"collisions", r.collisions},
+                  {"out_of_area", r.out_of_area},
+                  {"wall_s", r.wall_s}});
+  std::ofstream(out / "summary.json") << js.dump(1);
+  log << table;
+}
+
+}  // namespace hetuav::train
