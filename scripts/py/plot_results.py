@@ -3,7 +3,11 @@
 
     plot_results.py run DIR [--out OUT]        trajectories, per-slot secrecy/energy, bars
     plot_results.py sweep DIR... [--out OUT]   secrecy and energy against N_K (one DIR per scenario)
+    plot_results.py training DIR... [--out OUT]  episode reward vs episode from hetuav-train's
+                                                 adapt.csv files (mean and spread over the DIRs
+                                                 sharing a name, e.g. seed1/guided seed2/guided)
 """
+import csv
 import argparse
 import glob
 import json
@@ -100,7 +104,7 @@ def bars(summary, out):
             ax.bar([i + (j - (len(seeds) - 1) / 2) * w for i in range(len(methods))], vals, w,
                    label=f"seed {s}", color=COLORS[j % len(COLORS)])
         ax.set_xticks(range(len(methods)))
-        ax.set_xticklabels(methods)
+        ax.set_xticklabels(methods, rotation=30, ha="right", fontsize=8)
         ax.set_title(label, fontsize=10)
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend(fontsize=7)
@@ -138,9 +142,44 @@ def sweep(dirs, out):
     plt.close(fig)
 
 
+def training(dirs, out):
+    groups = {}
+    for d in dirs:
+        with open(os.path.join(d, "adapt.csv")) as f:
+            rows = list(csv.DictReader(f))
+        groups.setdefault(os.path.basename(os.path.normpath(d)), []).append(rows)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    for i, (name, runs) in enumerate(sorted(groups.items())):
+        n = min(len(r) for r in runs)
+        c = COLORS[i % len(COLORS)]
+        for ax, key in ((a1, "reward"), (a2, "cumulative_secrecy_bps_hz")):
+            vals = [[float(r[t][key]) for r in runs] for t in range(n)]
+            mean = [statistics.mean(v) for v in vals]
+            ax.plot(range(n), mean, "-o", ms=3, color=c,
+                    label=f"{name} ({len(runs)} run{'s' if len(runs) > 1 else ''})")
+            if len(runs) > 1:
+                sd = [statistics.stdev(v) for v in vals]
+                ax.fill_between(range(n), [m - s for m, s in zip(mean, sd)],
+                                [m + s for m, s in zip(mean, sd)], color=c, alpha=0.2)
+            # running mean over 5 episodes: the trend under the per-seed noise
+            run = [statistics.mean(mean[max(0, t - 4):t + 1]) for t in range(n)]
+            ax.plot(range(n), run, "--", color=c, lw=1)
+    a1.set_ylabel("episode reward (mean UAV return)")
+    a2.set_ylabel("cumulative secrecy (b/s/Hz)")
+    for ax in (a1, a2):
+        ax.set_xlabel("online episode")
+        ax.grid(alpha=0.3)
+    a1.legend(fontsize=8)
+    fig.suptitle("Online ISAC: expert-guided (from the distilled nets) vs from scratch "
+                 "(dashed: running mean of 5)")
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("kind", choices=["run", "sweep"])
+    ap.add_argument("kind", choices=["run", "sweep", "training"])
     ap.add_argument("dirs", nargs="+")
     ap.add_argument("--out", default=None)
     ap.add_argument("--method", default=None, help="method of the trajectory plot")
@@ -148,6 +187,11 @@ def main():
     a = ap.parse_args()
     out = a.out or a.dirs[0]
     os.makedirs(out, exist_ok=True)
+    if a.kind == "training":
+        p = os.path.join(a.out or ".", "training.png")
+        training(a.dirs, p)
+        print(p)
+        return
     if a.kind == "sweep":
         p = os.path.join(out, "sweep.png")
         sweep(a.dirs, p)

@@ -39,6 +39,8 @@ int main(int argc, char** argv) {
   common(c_eval);
   c_eval->add_option("--seeds", seeds, "channel seeds")->delimiter(',');
   c_eval->add_option("--policies", policies, "exported policy names")->delimiter(',')->required();
+  bool merge_only = false;
+  c_eval->add_flag("--merge-only", merge_only, "only merge the outputs of an earlier eval");
   auto* c_show = app.add_subcommand("config", "print the resolved configuration");
   common(c_show);
   CLI11_PARSE(app, argc, argv);
@@ -67,7 +69,10 @@ int main(int argc, char** argv) {
               : checkpoint;
       export_policy(cfg, ck, name.empty() ? cfg.policy_name : name, std::cout);
     } else if (c_eval->parsed()) {
-      evaluate(cfg, seeds, policies, std::cout);
+      if (merge_only)
+        merge_eval(cfg, policies, std::cout);
+      else
+        evaluate(cfg, seeds, policies, std::cout);
     }
   } catch (const std::exception& e) {
     std::cerr << "hetuav-train: " << e.what() << "\n";

@@ -405,10 +405,55 @@ fs::path export_policy(const TrainConfig& c, const fs::path& checkpoint, const s
   return manifest;
 }
 
+void merge_eval(const TrainConfig& c, const std::vector<std::string>& policies, std::ostream& log) {
+  const fs::path out = fs::path(c.out) / "eval";
+  nlohmann::json merged;
+  std::vector<client::RunSummary> all;
+  std::vector<std::string> dirs = policies;
+  dirs.push_back("baselines");
+  for (const auto& d : dirs) {
+    const fs::path sub = out / d;
+    std::ifstream in(sub / "summary.json");
+    if (!in) throw std::runtime_error("eval: " + (sub / "summary.json").string() + " missing");
+    const nlohmann::json js = nlohmann::json::parse(in);
+    if (merged.is_null()) {
+      merged = js;
+      merged["runs"] = nlohmann::json::array();
+      fs::copy_file(sub / "scenario.json", out / "scenario.json",
+                    fs::copy_options::overwrite_existing);
+    }
+    for (auto r : js.at("runs")) {
+      const std::string method =
+          r.at("method").get<std::string>() == "policy" ? d : r.at("method").get<std::string>();
+      const std::string seed = std::to_string(r.at("seed").get<std::uint64_t>());
+      const fs::path from = sub / (r.at("method").get<std::string>() + "-seed" + seed + ".jsonl");
+      if (fs::exists(from))
+        fs::copy_file(from, out / (method + "-seed" + seed + ".jsonl"),
+                      fs::copy_options::overwrite_existing);
+      r["method"] = method;
+      merged["runs"].push_back(r);
+      client::RunSummary s;
+      s.method = method;
+      s.seed = r.at("seed").get<std::uint64_t>();
+      s.cumulative_secrecy_bps_hz = r.at("cumulative_secrecy_bps_hz").get<double>();
+      s.energy_j = r.at("energy_j").get<double>();
+      s.reward = r.at("reward").get<double>();
+      s.collisions = r.at("collisions").get<int>();
+      s.out_of_area = r.at("out_of_area").get<int>();
+      s.wall_s = r.at("wall_s").get<double>();
+      all.push_back(s);
+    }
+  }
+  std::ofstream(out / "summary.json") << merged.dump(2) << "\n";
+  const std::string table = client::summary_table(all);
+  std::ofstream(out / "summary.md") << "# " << c.scenario << ": trained policies vs baselines\n\n"
+                                    << table;
+  log << table;
+}
+
 void evaluate(const TrainConfig& c, const std::vector<std::uint64_t>& seeds,
               const std::vector<std::string>& policies, std::ostream& log) {
   const fs::path out = fs::path(c.out) / "eval";
-  std::vector<client::RunSummary> all;
   auto run = [&](const std::vector<std::string>& methods, const std::string& policy) {
     client::SimOptions o;
     o.scenario = c.scenario;
@@ -420,29 +465,11 @@ void evaluate(const TrainConfig& c, const std::vector<std::uint64_t>& seeds,
     o.precoder = c.precoder;
     o.max_iterations = c.precoder_max_iterations;
     fs::create_directories(o.out_dir);
-    auto runs = client::run_sim(o, log);
-    for (auto& r : runs) {
-      if (r.method == "policy") r.method = policy;
-      all.push_back(r);
-    }
+    client::run_sim(o, log);
   };
   for (const auto& p : policies) run({"policy"}, p);
   run({"expert", "hover", "random"}, "");
-  const std::string table = client::summary_table(all);
-  fs::create_directories(out);
-  std::ofstream(out / "summary.md") << table;
-  nlohmann::json js = nlohmann::json::array();
-  for (const auto& r : all)
-    js.push_back({{"method", r.method},
-                  {"seed", r.seed},
-                  {"reward", r.reward},
-                  {"cumulative_secrecy_bps_hz", r.cumulative_secrecy_bps_hz},
-                  {"energy_j", r.energy_j},
-                  {"collisions", r.collisions},
-                  {"out_of_area", r.out_of_area},
-                  {"wall_s", r.wall_s}});
-  std::ofstream(out / "summary.json") << js.dump(1);
-  log << table;
+  merge_eval(c, policies, log);
 }
 
 }  // namespace hetuav::train

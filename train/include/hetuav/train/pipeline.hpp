@@ -28,8 +28,13 @@ void adapt(const TrainConfig& c, const std::string& run, std::ostream& log);
 std::filesystem::path export_policy(const TrainConfig& c, const std::filesystem::path& checkpoint,
                                     const std::string& name, std::ostream& log);
 /// Episodes of the scenario for `seeds`: every exported policy under out/policies plus the
-/// heuristic expert, hover and random; writes out/eval/{summary.json,summary.md}.
+/// heuristic expert, hover and random, each into out/eval/<policy> and out/eval/baselines;
+/// then merge_eval.
 void evaluate(const TrainConfig& c, const std::vector<std::uint64_t>& seeds,
               const std::vector<std::string>& policies, std::ostream& log);
+
+/// Merges those outputs into out/eval as one hetuav-sim run (summary.json with the policies
+/// named, per-slot JSONL, scenario.json, summary.md), so `scripts/plot run out/eval` plots all.
+void merge_eval(const TrainConfig& c, const std::vector<std::string>& policies, std::ostream& log);
 
 }  // namespace hetuav::train
