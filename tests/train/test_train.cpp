@@ -9,6 +9,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
+#include <sstream>
 #include <thread>
 
 #include "hetuav/api/policy_file.hpp"
@@ -16,6 +17,7 @@
 #include "hetuav/expert.hpp"
 #include "hetuav/train/config.hpp"
 #include "hetuav/train/llm_expert.hpp"
+#include "hetuav/train/pipeline.hpp"
 #include "hetuav/train/replay.hpp"
 #include "hetuav/train/sac.hpp"
 // httplib.h last (resolv.h macros).
@@ -491,4 +493,52 @@ TEST(Config, PresetsAndErrors) {
             std::string::npos);
   EXPECT_NE(error_of({{"adapt", {{"batch", "big"}}}}).find("configuration"), std::string::npos);
   EXPECT_NE(error_of({{"preset", "huge"}}).find("unknown preset"), std::string::npos);
+}
+
+// The pipeline end to end on tiny networks and the matched filter (fast): an LLM expert served
+// by a local endpoint collects, CQL distils, online ISAC runs and resumes from its checkpoint,
+// the export loads (its LibTorch test vectors checked on the Eigen engine).
+TEST(Pipeline, LlmCollectDistillAdaptResumeExport) {
+  torch::set_num_threads(1);
+  ReplayEndpoint ep({"good_list"});
+  const fs::path out = fs::temp_directory_path() / "hetuav-pipeline-test";
+  fs::remove_all(out);
+  json cfg = {{"out", out.string()},
+              {"precoder", {{"method", "mrt"}}},
+              {"collect",
+               {{"expert", "llm"},
+                {"episodes", 1},
+                {"epsilon", 0.0},
+                {"llm", {{"base_url", ep.url()}, {"cache_dir", (out / "cache").string()}}}}},
+              {"distill", {{"updates", 5}, {"batch", 8}}},
+              {"adapt", {{"episodes", 1}, {"batch", 8}, {"buffer", 200}, {"checkpoint_every", 1}}}};
+  const json tiny = {{"d_model", 16},     {"heads", 2},  {"layers", 1},
+                     {"feedforward", 32}, {"mlp", {32}}, {"actions", 25}};
+  cfg["sac"] = {{"actor", tiny}, {"critic", tiny}};
+  std::ostringstream log;
+  TrainConfig c = load_config(cfg);
+  collect(c, log);
+  DatasetHeader h;
+  const auto rows = read_dataset(out / "dataset.jsonl", &h, 4);
+  EXPECT_EQ(h.source, "llm:deepseek-reasoner");
+  ASSERT_EQ(rows.size(), 40u);
+  for (const auto& t : rows) EXPECT_EQ(t.actions, (std::vector<int>{13, 15, 4, 11}));
+  std::ifstream llm_log(out / "llm-log.jsonl");
+  int lines = 0;
+  for (std::string line; std::getline(llm_log, line);) ++lines;
+  EXPECT_EQ(lines, 40);
+  distill(c, log);
+  adapt(c, "guided", log);
+  cfg["adapt"]["episodes"] = 2;
+  c = load_config(cfg);
+  adapt(c, "guided", log);
+  EXPECT_NE(log.str().find("resuming at episode 1"), std::string::npos) << log.str();
+  std::ifstream csv(out / "guided" / "adapt.csv");
+  int csv_lines = 0;
+  for (std::string line; std::getline(csv, line);) ++csv_lines;
+  EXPECT_EQ(csv_lines, 3);  // header + 2 episodes, the second after the resume
+  const auto manifest = export_policy(c, out / "guided" / "checkpoint.pt", "pipeline-test", log);
+  const api::Policy p = api::load_policy(manifest);
+  EXPECT_EQ(p.agents.size(), 4u);
+  EXPECT_EQ(p.config.d_model, 16);
 }
