@@ -301,7 +301,9 @@ void adapt(const TrainConfig& c, const std::string& run, std::ostream& log) {
     csv << "episode,seed,reward,cumulative_secrecy_bps_hz,energy_j,collisions,out_of_area,alpha,"
            "entropy,q_loss,wall_s\n";
   Environment env(sc, reward_precoder(c));
-  torch::Generator gen = at::detail::createCPUGenerator(c.seed * 7919 + (run == "guided" ? 1 : 2));
+  // Streams keyed by the episode we start at, so a resumed run does not replay episode 0's draws.
+  torch::Generator gen = at::detail::createCPUGenerator(
+      c.seed * 7919 + (run == "guided" ? 1 : 2) + static_cast<std::uint64_t>(start) * 1000003);
   std::mt19937_64 rng(c.seed * 104729 + static_cast<std::uint64_t>(start));
   Progress progress;
   const auto t0 = Clock::now();
