@@ -8,6 +8,12 @@ endif()
 add_test(NAME cli.episode_smoke
   COMMAND hetuav episode --scenario paper-4uav --seed 30 --slots 3)
 set_tests_properties(cli.episode_smoke PROPERTIES PASS_REGULAR_EXPRESSION "summary: cumulative secrecy")
+# The harness's expert method (the heuristic expert of core) plays an episode.
+add_test(NAME sim.expert_method
+  COMMAND hetuav-sim --local --scenario paper-4uav --seeds 30 --methods expert,hover
+    --precoder mrt --slots 5 --out ${CMAKE_CURRENT_BINARY_DIR}/sim-expert)
+set_tests_properties(sim.expert_method PROPERTIES
+  PASS_REGULAR_EXPRESSION "expert seed 30: secrecy [0-9.]+ b/s/Hz")
 add_test(NAME cli.unknown_scenario_fails COMMAND hetuav episode --scenario no-such-scenario)
 set_tests_properties(cli.unknown_scenario_fails PROPERTIES WILL_FAIL TRUE)
 
