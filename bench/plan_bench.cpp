@@ -49,15 +49,9 @@ int main(int argc, char** argv) {
   std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
   for (const char* name : {"paper-4uav", "scale-10"}) {
     const Scenario sc = make_builtin_scenario(name, 30);
-    SwarmState s;
-    s.area_m = sc.params.area_m;
-    for (const auto& u : sc.uavs) {
-      s.uav_positions.push_back(u.position);
-      s.coverage_m.push_back(u.coverage_m);
-      s.capacity.push_back(u.capacity);
-    }
-    for (const auto& g : sc.gts) s.gts.push_back(g.position);
-    for (const auto& e : sc.eves) s.eves.push_back(e.position);
+    std::vector<Vec2> start;
+    for (const auto& u : sc.uavs) start.push_back(u.position);
+    const SwarmState s = swarm_state(sc, start);
     std::vector<ActorNetwork> nets;
     std::vector<std::shared_ptr<const ActorWeights>> weights;
     for (std::size_t k = 0; k < sc.uavs.size(); ++k) {

@@ -237,8 +237,13 @@ std::filesystem::path write_policy(const std::filesystem::path& dir, const Polic
   for (const int a : p.uav_agent)
     if (a < 0 || a >= static_cast<int>(p.agents.size()))
       throw PolicyError("write_policy: uav_agent names an unknown agent");
-  // Header: tensors sorted by name (as the loader expects nothing else, any order works).
-  std::map<std::string, std::pair<std::vector<int>, const float*>> tensors;
+  // Tensors in name order (the loader accepts any order of data offsets).
+  struct Tensor {
+    std::vector<int> shape;
+    std::uint64_t count = 1;
+    const float* data = nullptr;
+  };
+  std::map<std::string, Tensor> tensors;
   std::vector<ActorWeights> copies = p.agents;  // actor_tensor_data needs a mutable object
   for (std::size_t a = 0; a < copies.size(); ++a) {
     if (copies[a].config.d_model != c.d_model || copies[a].config.layers != c.layers ||
@@ -248,17 +253,17 @@ std::filesystem::path write_policy(const std::filesystem::path& dir, const Polic
     for (const auto& spec : actor_tensor_specs(c)) {
       const float* d = actor_tensor_data(copies[a], spec.name);
       if (!d) throw PolicyError("write_policy: missing tensor " + spec.name);
-      tensors["agents." + std::to_string(a) + "." + spec.name] = {spec.shape, d};
+      Tensor t{spec.shape, 1, d};
+      for (const int x : spec.shape) t.count *= static_cast<std::uint64_t>(x);
+      tensors["agents." + std::to_string(a) + "." + spec.name] = t;
     }
   }
   json header = json::object();
   std::uint64_t offset = 0;
   for (const auto& [name, t] : tensors) {
-    std::uint64_t count = 1;
-    for (const int d : t.first) count *= static_cast<std::uint64_t>(d);
     header[name] = {
-        {"dtype", "F32"}, {"shape", t.first}, {"data_offsets", {offset, offset + 4 * count}}};
-    offset += 4 * count;
+        {"dtype", "F32"}, {"shape", t.shape}, {"data_offsets", {offset, offset + 4 * t.count}}};
+    offset += 4 * t.count;
   }
   header["__metadata__"] = {{"format", "hetuav-policy"}};
   std::string h = header.dump();
@@ -269,11 +274,8 @@ std::filesystem::path write_policy(const std::filesystem::path& dir, const Polic
     body[static_cast<std::size_t>(i)] = static_cast<char>((n >> (8 * i)) & 0xff);
   body += h;
   body.reserve(body.size() + offset);
-  for (const auto& [name, t] : tensors) {
-    std::uint64_t count = 1;
-    for (const int d : t.first) count *= static_cast<std::uint64_t>(d);
-    body.append(reinterpret_cast<const char*>(t.second), 4 * count);
-  }
+  for (const auto& [name, t] : tensors)
+    body.append(reinterpret_cast<const char*>(t.data), 4 * t.count);
 
   json vectors = json::array();
   for (const auto& v : p.test_vectors) {

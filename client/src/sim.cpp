@@ -74,11 +74,45 @@ void SimOptions::validate() const {
     }
   }
   require(slots >= 0, "--slots must be >= 0");
-  require(precoder == "s2dc" || precoder == "mrt" || precoder == "zf" || precoder == "direct",
+  require(is_precoder_method(precoder),
           "unknown precoder '" + precoder + "' (available: s2dc, mrt, zf, direct)");
   require(!out_dir.empty(), "--out is empty");
   if (deadline_ms) require(*deadline_ms > 0, "--deadline-ms must be positive");
   require(max_iterations >= 1, "--max-iterations must be >= 1");
+}
+
+json run_summary_json(const RunSummary& s) {
+  return {{"method", s.method},
+          {"seed", s.seed},
+          {"slots", s.slots},
+          {"cumulative_secrecy_bps_hz", s.cumulative_secrecy_bps_hz},
+          {"cumulative_objective_bps_hz", s.cumulative_objective_bps_hz},
+          {"energy_j", s.energy_j},
+          {"reward", s.reward},
+          {"collisions", s.collisions},
+          {"out_of_area", s.out_of_area},
+          {"wall_s", s.wall_s},
+          {"mean_precode_ms", s.mean_precode_ms},
+          {"mean_plan_ms", s.mean_plan_ms},
+          {"retries", s.retries}};
+}
+
+RunSummary run_summary_from_json(const json& j) {
+  RunSummary s;
+  s.method = j.at("method").get<std::string>();
+  s.seed = j.at("seed").get<std::uint64_t>();
+  s.slots = j.at("slots").get<int>();
+  s.cumulative_secrecy_bps_hz = j.at("cumulative_secrecy_bps_hz").get<double>();
+  s.cumulative_objective_bps_hz = j.at("cumulative_objective_bps_hz").get<double>();
+  s.energy_j = j.at("energy_j").get<double>();
+  s.reward = j.at("reward").get<double>();
+  s.collisions = j.at("collisions").get<int>();
+  s.out_of_area = j.at("out_of_area").get<int>();
+  s.wall_s = j.at("wall_s").get<double>();
+  s.mean_precode_ms = j.at("mean_precode_ms").get<double>();
+  s.mean_plan_ms = j.at("mean_plan_ms").get<double>();
+  s.retries = j.at("retries").get<int>();
+  return s;
 }
 
 std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
@@ -232,20 +266,7 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
       {"scenario", sc.name},    {"mode", remote ? "server" : "local"}, {"server", o.server},
       {"precoder", o.precoder}, {"max_iterations", o.max_iterations},  {"slots", sc.params.slots},
       {"runs", json::array()}};
-  for (const auto& s : runs)
-    js["runs"].push_back({{"method", s.method},
-                          {"seed", s.seed},
-                          {"slots", s.slots},
-                          {"cumulative_secrecy_bps_hz", s.cumulative_secrecy_bps_hz},
-                          {"cumulative_objective_bps_hz", s.cumulative_objective_bps_hz},
-                          {"energy_j", s.energy_j},
-                          {"reward", s.reward},
-                          {"collisions", s.collisions},
-                          {"out_of_area", s.out_of_area},
-                          {"wall_s", s.wall_s},
-                          {"mean_precode_ms", s.mean_precode_ms},
-                          {"mean_plan_ms", s.mean_plan_ms},
-                          {"retries", s.retries}});
+  for (const auto& s : runs) js["runs"].push_back(run_summary_json(s));
   std::ofstream(fs::path(o.out_dir) / "summary.json") << js.dump(2) << "\n";
   const std::string table = summary_table(runs);
   std::ofstream(fs::path(o.out_dir) / "summary.md")

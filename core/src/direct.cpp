@@ -193,6 +193,10 @@ PrecodeReport DirectPrecoder::precode(const PrecodingProblem& problem,
   return finish();
 }
 
+bool is_precoder_method(std::string_view m) {
+  return m == "s2dc" || m == "mrt" || m == "zf" || m == "direct";
+}
+
 std::unique_ptr<Precoder> make_precoder(std::string_view method, const MethodOptions& o) {
   if (method == "s2dc") {
     S2dcOptions s;

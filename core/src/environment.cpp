@@ -10,20 +10,27 @@
 
 namespace hetuav {
 
+Vec2 move_target(const ModelParams& params, const Vec2& position, const Action& action) {
+  return position + action.speed_mps * params.slot_s * direction_vector(action.direction);
+}
+
+Vec2 clip_to_area(const ModelParams& params, const Vec2& p) {
+  const double D = params.area_m;
+  return {std::clamp(p.x(), 0.0, D), std::clamp(p.y(), 0.0, D)};
+}
+
 MoveResult apply_moves(const ModelParams& params, const std::vector<Vec2>& positions,
                        const std::vector<Action>& actions) {
   if (positions.size() != actions.size())
     throw std::invalid_argument("apply_moves: one action per UAV is required");
   const std::size_t K = positions.size();
-  const double D = params.area_m;
   MoveResult m;
   m.positions.resize(K);
   m.out_of_area.assign(K, false);
   m.collision.assign(K, false);
   for (std::size_t k = 0; k < K; ++k) {
-    const Vec2 target = positions[k] + actions[k].speed_mps * params.slot_s *
-                                           direction_vector(actions[k].direction);
-    const Vec2 clipped(std::clamp(target.x(), 0.0, D), std::clamp(target.y(), 0.0, D));
+    const Vec2 target = move_target(params, positions[k], actions[k]);
+    const Vec2 clipped = clip_to_area(params, target);
     m.out_of_area[k] = clipped != target;
     m.positions[k] = clipped;
   }

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "hetuav/energy.hpp"
+#include "hetuav/environment.hpp"
 
 namespace hetuav {
 
@@ -100,7 +101,6 @@ std::vector<int> HeuristicExpert::act(const std::vector<Vec2>& positions) const 
   if (positions.size() != K)
     throw std::invalid_argument("expert: " + std::to_string(positions.size()) + " positions for " +
                                 std::to_string(K) + " UAVs");
-  const double D = P.area_m;
   const double step_scale = P.v_max_mps * P.slot_s;
   std::vector<Vec2> next = positions;  // decided UAVs hold their next position
   std::vector<int> out(K, space_.encode(0, Direction::kStill));
@@ -109,10 +109,7 @@ std::vector<int> HeuristicExpert::act(const std::vector<Vec2>& positions) const 
     double best = std::numeric_limits<double>::infinity();
     int best_a = out[k];
     for (int a = 0; a < space_.size(); ++a) {
-      const Action act = space_.decode(a);
-      Vec2 p = positions[k] + act.speed_mps * P.slot_s * direction_vector(act.direction);
-      p.x() = std::clamp(p.x(), 0.0, D);
-      p.y() = std::clamp(p.y(), 0.0, D);
+      const Vec2 p = clip_to_area(P, move_target(P, positions[k], space_.decode(a)));
       bool collides = false;
       for (std::size_t j = 0; j < K; ++j)
         if (j != k && (p - next[j]).norm() < P.collision_m) collides = true;
@@ -126,11 +123,7 @@ std::vector<int> HeuristicExpert::act(const std::vector<Vec2>& positions) const 
       }
     }
     out[k] = best_a;
-    const Action act = space_.decode(best_a);
-    Vec2 p = positions[k] + act.speed_mps * P.slot_s * direction_vector(act.direction);
-    p.x() = std::clamp(p.x(), 0.0, D);
-    p.y() = std::clamp(p.y(), 0.0, D);
-    next[k] = p;
+    next[k] = clip_to_area(P, move_target(P, positions[k], space_.decode(best_a)));
   }
   return out;
 }

@@ -120,14 +120,9 @@ TEST(Client, EvaluateAndPlanMatchTheCore) {
   const auto sc = scenario("paper-4uav");
   hetuav::api::PlanRequest pr;
   pr.policy = "testpol";
-  pr.state.area_m = sc.params.area_m;
-  for (const auto& u : sc.uavs) {
-    pr.state.uav_positions.push_back(u.position);
-    pr.state.coverage_m.push_back(u.coverage_m);
-    pr.state.capacity.push_back(u.capacity);
-  }
-  for (const auto& g : sc.gts) pr.state.gts.push_back(g.position);
-  for (const auto& e : sc.eves) pr.state.eves.push_back(e.position);
+  std::vector<hetuav::Vec2> start;
+  for (const auto& u : sc.uavs) start.push_back(u.position);
+  pr.state = hetuav::swarm_state(sc, start);
   const auto plan = c.plan(pr);
   ASSERT_TRUE(plan.ok()) << plan.error().message();
   const auto reg = hetuav::api::PolicyRegistry::load_dir(HETUAV_TEST_POLICY_DIR);

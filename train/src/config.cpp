@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include "hetuav/baselines.hpp"
+
 namespace hetuav::train {
 
 using nlohmann::json;
@@ -165,8 +167,7 @@ void TrainConfig::validate() const {
   require(!scenario.empty(), "scenario is empty");
   require(!out.empty(), "out is empty");
   require(threads >= 1 && threads <= 64, "threads must be in 1..64");
-  require(precoder == "s2dc" || precoder == "mrt" || precoder == "zf" || precoder == "direct",
-          "precoder.method must be s2dc, mrt, zf or direct");
+  require(is_precoder_method(precoder), "precoder.method must be s2dc, mrt, zf or direct");
   require(precoder_max_iterations >= 1, "precoder.max_iterations must be >= 1");
   require(expert == "heuristic" || expert == "llm", "collect.expert must be heuristic or llm");
   require(expert_episodes >= 1, "collect.episodes must be >= 1");

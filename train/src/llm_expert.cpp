@@ -97,10 +97,13 @@ ParsedActions parse_llm_actions(const std::string& answer, int uavs, const Actio
   ParsedActions out;
   static const std::regex list_re(R"(ACTIONS\s*[:=]\s*\[([^\]]*)\])", std::regex::icase);
   std::string last;
+  bool listed = false;
   for (auto it = std::sregex_iterator(answer.begin(), answer.end(), list_re);
-       it != std::sregex_iterator(); ++it)
+       it != std::sregex_iterator(); ++it) {
     last = (*it)[1].str();
-  if (!last.empty() || std::regex_search(answer, list_re)) {
+    listed = true;
+  }
+  if (listed) {
     static const std::regex num_re(R"(-?\d+)");
     std::vector<long> values;
     for (auto it = std::sregex_iterator(last.begin(), last.end(), num_re);

@@ -235,13 +235,17 @@ void distill(const TrainConfig& c, std::ostream& log) {
   const auto files = dataset_files(c.out);
   if (files.empty())
     throw std::runtime_error("distill: no dataset*.jsonl under " + c.out + " (run collect)");
-  std::size_t total = 0;
-  for (const auto& f : files) total += read_dataset(f, nullptr, K).size();
+  std::vector<Transition> rows;
+  for (const auto& f : files) {
+    auto part = read_dataset(f, nullptr, K);
+    rows.insert(rows.end(), std::make_move_iterator(part.begin()),
+                std::make_move_iterator(part.end()));
+  }
+  const std::size_t total = rows.size();
   std::vector<ReplayBuffer> data;
   for (int k = 0; k < K; ++k)
     data.emplace_back(static_cast<int>(std::max<std::size_t>(total, 1)), n, kTokenFeatures);
-  for (const auto& f : files)
-    for (const auto& t : read_dataset(f, nullptr, K)) push_transitions(sc, t, data);
+  for (const auto& t : rows) push_transitions(sc, t, data);
   log << "distill: " << total << " slots x " << K << " UAVs from " << files.size() << " file(s)\n";
   Team team(c.sac, K);
   std::mt19937_64 rng(c.seed);
@@ -424,25 +428,15 @@ void merge_eval(const TrainConfig& c, const std::vector<std::string>& policies, 
       fs::copy_file(sub / "scenario.json", out / "scenario.json",
                     fs::copy_options::overwrite_existing);
     }
-    for (auto r : js.at("runs")) {
-      const std::string method =
-          r.at("method").get<std::string>() == "policy" ? d : r.at("method").get<std::string>();
-      const std::string seed = std::to_string(r.at("seed").get<std::uint64_t>());
-      const fs::path from = sub / (r.at("method").get<std::string>() + "-seed" + seed + ".jsonl");
+    for (const auto& r : js.at("runs")) {
+      client::RunSummary s = client::run_summary_from_json(r);
+      const std::string seed = std::to_string(s.seed);
+      const fs::path from = sub / (s.method + "-seed" + seed + ".jsonl");
+      if (s.method == "policy") s.method = d;
       if (fs::exists(from))
-        fs::copy_file(from, out / (method + "-seed" + seed + ".jsonl"),
+        fs::copy_file(from, out / (s.method + "-seed" + seed + ".jsonl"),
                       fs::copy_options::overwrite_existing);
-      r["method"] = method;
-      merged["runs"].push_back(r);
-      client::RunSummary s;
-      s.method = method;
-      s.seed = r.at("seed").get<std::uint64_t>();
-      s.cumulative_secrecy_bps_hz = r.at("cumulative_secrecy_bps_hz").get<double>();
-      s.energy_j = r.at("energy_j").get<double>();
-      s.reward = r.at("reward").get<double>();
-      s.collisions = r.at("collisions").get<int>();
-      s.out_of_area = r.at("out_of_area").get<int>();
-      s.wall_s = r.at("wall_s").get<double>();
+      merged["runs"].push_back(client::run_summary_json(s));
       all.push_back(s);
     }
   }

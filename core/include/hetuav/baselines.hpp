@@ -56,5 +56,7 @@ struct MethodOptions {
 /// The precoder of a method name (s2dc, mrt, zf, direct); throws std::invalid_argument on an
 /// unknown name. For `direct`, max_iterations counts Ipopt iterations (x20 of the DC budget).
 std::unique_ptr<Precoder> make_precoder(std::string_view method, const MethodOptions& options);
+/// True for the names make_precoder knows.
+bool is_precoder_method(std::string_view method);
 
 }  // namespace hetuav

@@ -82,6 +82,10 @@ struct MoveResult {
   std::vector<bool> out_of_area;
   std::vector<bool> collision;
 };
+/// Where an action takes a UAV in one slot before clipping: u + v dt (direction).
+Vec2 move_target(const ModelParams& params, const Vec2& position, const Action& action);
+/// A point clipped into the area [0, D]^2.
+Vec2 clip_to_area(const ModelParams& params, const Vec2& p);
 MoveResult apply_moves(const ModelParams& params, const std::vector<Vec2>& positions,
                        const std::vector<Action>& actions);
 

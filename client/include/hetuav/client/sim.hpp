@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <iosfwd>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -39,6 +40,10 @@ struct RunSummary {
   double wall_s = 0.0, mean_precode_ms = 0.0, mean_plan_ms = 0.0;
   int retries = 0;
 };
+
+/// One run as in summary.json's "runs" array, and back (the trainer merges summaries).
+nlohmann::json run_summary_json(const RunSummary& s);
+RunSummary run_summary_from_json(const nlohmann::json& j);
 
 /// Runs every (method, seed) episode; writes the outputs; returns the summaries. Throws
 /// std::runtime_error with a clear message when the service fails (after the client's
