@@ -20,6 +20,7 @@ add_library(hetuav_core
   src/precoding_common.cpp
   src/nlp/quad_log_nlp.cpp
   src/nlp/ipopt_solver.cpp
+  src/nlp/dense_kkt.cpp
 )
 add_library(hetuav::core ALIAS hetuav_core)
 target_include_directories(hetuav_core PUBLIC

@@ -8,6 +8,7 @@ add_executable(unit_tests
   test_scenario.cpp
   test_s2dc.cpp
   test_nlp.cpp
+  test_dense_kkt.cpp
   test_baselines.cpp
   test_precode_json.cpp
   test_policy.cpp

@@ -1,5 +1,8 @@
 // The Ipopt adapter: maps a SmoothNlp onto Ipopt's TNLP. The only file that includes Ipopt.
+#include <dlfcn.h>
 #include <malloc.h>
+#include <sys/resource.h>
+#include <time.h>
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
@@ -8,7 +11,44 @@
 #include <mutex>
 #include <stdexcept>
 
+#include "dense_kkt.hpp"
 #include "nlp.hpp"
+
+namespace hetuav::nlp {
+namespace {
+
+// True while this thread is inside an Ipopt solve (see getrusage below).
+thread_local bool t_inside_ipopt = false;
+
+struct InsideIpopt {
+  InsideIpopt() { t_inside_ipopt = true; }
+  ~InsideIpopt() { t_inside_ipopt = false; }
+  InsideIpopt(const InsideIpopt&) = delete;
+  InsideIpopt& operator=(const InsideIpopt&) = delete;
+};
+
+}  // namespace
+}  // namespace hetuav::nlp
+
+// Ipopt 3.11 times every phase of every iteration with getrusage(RUSAGE_SELF) (its CpuTime and
+// SysTime), dozens of system calls per iteration whose results only feed timing statistics we
+// never print (3.14 added `timing_statistics no` for this). On a small S2DC step they were ~40 %
+// of the solve (perf). Inside our Ipopt solves (this thread, flag above) getrusage answers from
+// the vDSO monotonic clock as user time; every other call goes to the C library unchanged.
+extern "C" int getrusage(__rusage_who_t who, struct rusage* usage) noexcept {
+  if (hetuav::nlp::t_inside_ipopt && who == RUSAGE_SELF && usage) {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    *usage = {};
+    usage->ru_utime.tv_sec = ts.tv_sec;
+    usage->ru_utime.tv_usec = ts.tv_nsec / 1000;
+    return 0;
+  }
+  using Fn = int (*)(__rusage_who_t, struct rusage*);
+  static const Fn real = reinterpret_cast<Fn>(dlsym(RTLD_NEXT, "getrusage"));
+  if (!real) return -1;
+  return real(who, usage);
+}
 
 namespace hetuav::nlp {
 namespace {
@@ -196,12 +236,24 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
   opts->SetNumericValue("constr_viol_tol", options.constr_viol_tol);
   opts->SetIntegerValue("max_iter", options.max_iter);
   opts->SetStringValue("mu_strategy", options.mu_strategy);
+  const long long kkt_order_bound = static_cast<long long>(nlp.n()) + 2LL * nlp.m();
+  const bool dense =
+      options.linear_solver == LinearSolver::kDense ||
+      (options.linear_solver == LinearSolver::kAuto && kkt_order_bound <= kDenseKktMaxOrder);
+  if (dense) {
+    install_dense_kkt_solver();
+    opts->SetStringValue("linear_solver", "ma27");
+    opts->SetStringValue("linear_system_scaling", "none");
+  } else {
+    opts->SetStringValue("linear_solver", "mumps");
+  }
   opts->SetNumericValue("mu_init", options.mu_init);
   if (options.warm_start) {
     opts->SetNumericValue("bound_push", 1e-6);
     opts->SetNumericValue("bound_frac", 1e-6);
   }
   Ipopt::ApplicationReturnStatus st;
+  InsideIpopt inside;
   try {
     st = app->OptimizeTNLP(adapter);
   } catch (...) {

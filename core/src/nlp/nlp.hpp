@@ -45,6 +45,13 @@ enum class SolveStatus {
 };
 const char* to_string(SolveStatus s);
 
+/// Ipopt's linear solver for the KKT systems.
+enum class LinearSolver {
+  kAuto,   ///< dense when the KKT order (at most n + 2 m) is <= kDenseKktMaxOrder, else MUMPS
+  kDense,  ///< dense Bunch-Kaufman LDL^T through Ipopt's MA27 interface (dense_kkt.hpp)
+  kMumps,  ///< Debian's MUMPS (sparse multifrontal)
+};
+
 struct SolverOptions {
   double tol = 1e-8;                     ///< Ipopt `tol`
   double acceptable_tol = 1e-6;          ///< Ipopt `acceptable_tol`
@@ -54,6 +61,7 @@ struct SolverOptions {
   double mu_init = 0.1;                  ///< Ipopt `mu_init` (small for starts near the optimum)
   std::optional<std::chrono::steady_clock::time_point> deadline;  ///< wall-clock budget
   bool warm_start = true;  ///< start from SmoothNlp::start with small bound pushes
+  LinearSolver linear_solver = LinearSolver::kAuto;
   void validate() const;
 };
 
@@ -65,7 +73,7 @@ struct SolveResult {
   std::string message;
 };
 
-/// Solves the NLP with Ipopt (MUMPS, exact Hessian, silent). Thread-safe: Ipopt 3.11 with
+/// Solves the NLP with Ipopt (exact Hessian, silent; linear solver per SolverOptions). Thread-safe: Ipopt 3.11 with
 /// sequential MUMPS is not re-entrant, so calls are serialised by a process-wide mutex.
 SolveResult solve(SmoothNlp& nlp, const SolverOptions& options);
 

@@ -1,0 +1,228 @@
+// The dense KKT routines behind Ipopt's MA27 interface: solutions and inertia against Eigen's
+// symmetric eigensolver, rank deficiency, workspace negotiation, and Ipopt end to end on
+// Hock-Schittkowski problem 71 (known optimum) with the dense and the MUMPS backends.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "hetuav/random.hpp"
+#include "nlp/dense_kkt.hpp"
+#include "nlp/nlp.hpp"
+
+namespace {
+
+namespace dk = hetuav::nlp::dense_kkt_detail;
+
+constexpr double kSolveTol = 1e-9;  // relative residual of a well-conditioned system
+
+struct Triplets {
+  int n = 0;
+  std::vector<int> irn, icn;  // 1-based
+  std::vector<double> val;
+};
+
+// Lower or upper entries at random, some split into two duplicates (MA27 sums them).
+Triplets to_triplets(const Eigen::MatrixXd& A, hetuav::Rng& rng) {
+  Triplets t;
+  t.n = static_cast<int>(A.rows());
+  for (int j = 0; j < t.n; ++j)
+    for (int i = j; i < t.n; ++i) {
+      if (A(i, j) == 0.0) continue;
+      const bool upper = rng.uniform() < 0.5;
+      const int r = upper ? j : i, c = upper ? i : j;
+      if (rng.uniform() < 0.2) {
+        t.irn.push_back(r + 1);
+        t.icn.push_back(c + 1);
+        t.val.push_back(0.25 * A(i, j));
+        t.irn.push_back(r + 1);
+        t.icn.push_back(c + 1);
+        t.val.push_back(0.75 * A(i, j));
+      } else {
+        t.irn.push_back(r + 1);
+        t.icn.push_back(c + 1);
+        t.val.push_back(A(i, j));
+      }
+    }
+  return t;
+}
+
+struct Factor {
+  std::vector<double> a;
+  std::vector<int> iw;
+  std::array<int, 20> info{};
+};
+
+Factor factorise(Triplets& t) {
+  int nz = static_cast<int>(t.val.size()), nsteps = 0, iflag = 0, maxfrt = 0;
+  std::array<int, 30> icntl{};
+  std::array<double, 5> cntl{};
+  std::array<int, 20> info{};
+  double ops = 0.0;
+  dk::analyse(&t.n, &nz, t.irn.data(), t.icn.data(), nullptr, nullptr, nullptr, nullptr, &nsteps,
+              &iflag, icntl.data(), cntl.data(), info.data(), &ops);
+  EXPECT_EQ(iflag, 0);
+  Factor f;
+  f.a.assign(static_cast<std::size_t>(info[4]), 0.0);
+  f.iw.assign(static_cast<std::size_t>(info[5]), 0);
+  std::copy(t.val.begin(), t.val.end(), f.a.begin());
+  int la = static_cast<int>(f.a.size()), liw = static_cast<int>(f.iw.size());
+  dk::factorise(&t.n, &nz, t.irn.data(), t.icn.data(), f.a.data(), &la, f.iw.data(), &liw, nullptr,
+                &nsteps, &maxfrt, nullptr, icntl.data(), cntl.data(), f.info.data());
+  return f;
+}
+
+Eigen::VectorXd solve(Factor& f, int n, const Eigen::VectorXd& b) {
+  Eigen::VectorXd x = b;
+  int la = static_cast<int>(f.a.size()), liw = static_cast<int>(f.iw.size()), maxfrt = n,
+      nsteps = 1;
+  std::vector<double> w(static_cast<std::size_t>(n));
+  dk::solve(&n, f.a.data(), &la, f.iw.data(), &liw, w.data(), &maxfrt, x.data(), nullptr, &nsteps,
+            nullptr, nullptr);
+  return x;
+}
+
+// KKT-shaped: [H, J^T; J, -D] with H symmetric indefinite, D >= 0 diagonal (zero or not).
+Eigen::MatrixXd random_kkt(hetuav::Rng& rng, int nx, int nc, bool zero_block) {
+  const int n = nx + nc;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
+  for (int i = 0; i < nx; ++i)
+    for (int j = 0; j <= i; ++j)
+      if (i == j || rng.uniform() < 0.3) A(i, j) = A(j, i) = rng.normal();
+  for (int r = 0; r < nc; ++r) {
+    for (int j = 0; j < nx; ++j)
+      if (rng.uniform() < 0.5) A(nx + r, j) = A(j, nx + r) = rng.normal();
+    A(nx + r, r % nx) = A(r % nx, nx + r) = 1.0 + rng.uniform();  // full row rank
+    if (!zero_block) A(nx + r, nx + r) = -rng.uniform();
+  }
+  return A;
+}
+
+TEST(DenseKkt, SolvesAndCountsNegativeEigenvaluesLikeAnEigensolver) {
+  hetuav::Rng rng(7);
+  int checked = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const int nx = 1 + static_cast<int>(rng.uniform() * 40);
+    const int nc = static_cast<int>(rng.uniform() * std::min(nx, 25));
+    const Eigen::MatrixXd A = random_kkt(rng, nx, nc, trial % 2 == 0);
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A);
+    const Eigen::VectorXd ev = es.eigenvalues();
+    const double smallest = ev.cwiseAbs().minCoeff();
+    if (smallest < 1e-6 * ev.cwiseAbs().maxCoeff()) continue;  // nearly singular: skip
+    Triplets t = to_triplets(A, rng);
+    Factor f = factorise(t);
+    ASSERT_EQ(f.info[0], 0) << "trial " << trial;
+    EXPECT_EQ(f.info[14], (ev.array() < 0.0).count()) << "negative eigenvalues, trial " << trial;
+    const Eigen::VectorXd b = Eigen::VectorXd::NullaryExpr(A.rows(), [&] { return rng.normal(); });
+    const Eigen::VectorXd x = solve(f, t.n, b);
+    const double cond = ev.cwiseAbs().maxCoeff() / smallest;
+    EXPECT_LE((A * x - b).norm() / b.norm(), kSolveTol * std::max(1.0, cond / 1e3))
+        << "trial " << trial;
+    ++checked;
+  }
+  EXPECT_GE(checked, 150);
+}
+
+TEST(DenseKkt, FlagsRankDeficiency) {
+  hetuav::Rng rng(3);
+  Eigen::MatrixXd A = random_kkt(rng, 6, 3, true);
+  A.row(4).setZero();  // an empty row and column: an exact zero pivot
+  A.col(4).setZero();
+  Triplets t = to_triplets(A, rng);
+  const Factor f = factorise(t);
+  EXPECT_EQ(f.info[0], 3) << "MA27's rank-deficiency warning";
+  EXPECT_EQ(f.info[1], 8) << "rank";
+}
+
+TEST(DenseKkt, AsksForMoreWorkspaceWhenGivenTooLittle) {
+  hetuav::Rng rng(5);
+  Triplets t = to_triplets(random_kkt(rng, 5, 2, false), rng);
+  int nz = static_cast<int>(t.val.size()), nsteps = 1, maxfrt = 0;
+  std::vector<double> a(t.val);
+  std::vector<int> iw(20);
+  int la = static_cast<int>(a.size()), liw = static_cast<int>(iw.size());
+  std::array<int, 20> info{};
+  dk::factorise(&t.n, &nz, t.irn.data(), t.icn.data(), a.data(), &la, iw.data(), &liw, nullptr,
+                &nsteps, &maxfrt, nullptr, nullptr, nullptr, info.data());
+  EXPECT_EQ(info[0], -4);
+  EXPECT_GT(info[1], la);
+}
+
+// Hock-Schittkowski 71: min x1 x4 (x1 + x2 + x3) + x3, x1 x2 x3 x4 >= 25, sum x^2 = 40,
+// 1 <= x <= 5. Optimum f* = 17.0140173 at (1, 4.7429994, 3.8211503, 1.3794082).
+class Hs071 final : public hetuav::nlp::SmoothNlp {
+ public:
+  int n() const override { return 4; }
+  int m() const override { return 2; }
+  void bounds(double* xl, double* xu, double* gl, double* gu) const override {
+    for (int i = 0; i < 4; ++i) xl[i] = 1.0, xu[i] = 5.0;
+    gl[0] = 25.0, gu[0] = hetuav::nlp::kInf;
+    gl[1] = gu[1] = 40.0;
+  }
+  void start(double* x) const override { x[0] = 1, x[1] = 5, x[2] = 5, x[3] = 1; }
+  double f(const double* x) override { return x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2]; }
+  void grad_f(const double* x, double* g) override {
+    g[0] = x[3] * (2 * x[0] + x[1] + x[2]);
+    g[1] = x[0] * x[3];
+    g[2] = x[0] * x[3] + 1;
+    g[3] = x[0] * (x[0] + x[1] + x[2]);
+  }
+  void g(const double* x, double* g) override {
+    g[0] = x[0] * x[1] * x[2] * x[3];
+    g[1] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3];
+  }
+  void jac_structure(std::vector<int>& r, std::vector<int>& c) const override {
+    r = {0, 0, 0, 0, 1, 1, 1, 1};
+    c = {0, 1, 2, 3, 0, 1, 2, 3};
+  }
+  void jac_values(const double* x, double* v) override {
+    v[0] = x[1] * x[2] * x[3], v[1] = x[0] * x[2] * x[3], v[2] = x[0] * x[1] * x[3];
+    v[3] = x[0] * x[1] * x[2];
+    for (int i = 0; i < 4; ++i) v[4 + i] = 2 * x[i];
+  }
+  void hess_structure(std::vector<int>& r, std::vector<int>& c) const override {
+    r.clear(), c.clear();
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j <= i; ++j) r.push_back(i), c.push_back(j);
+  }
+  void hess_values(const double* x, double s, const double* l, double* v) override {
+    // Objective.
+    double H[4][4] = {{2 * x[3], x[3], x[3], 2 * x[0] + x[1] + x[2]},
+                      {x[3], 0, 0, x[0]},
+                      {x[3], 0, 0, x[0]},
+                      {2 * x[0] + x[1] + x[2], x[0], x[0], 0}};
+    for (auto& row : H)
+      for (double& e : row) e *= s;
+    // Product constraint.
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j)
+        if (i != j) {
+          double p = 1.0;
+          for (int k = 0; k < 4; ++k)
+            if (k != i && k != j) p *= x[k];
+          H[i][j] += l[0] * p;
+        }
+    for (int i = 0; i < 4; ++i) H[i][i] += 2 * l[1];
+    int e = 0;
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j <= i; ++j) v[e++] = H[i][j];
+  }
+};
+
+TEST(DenseKkt, IpoptReachesTheKnownOptimumWithEitherLinearSolver) {
+  const std::array<double, 4> x_star{1.0, 4.7429994, 3.8211503, 1.3794082};
+  for (const auto ls : {hetuav::nlp::LinearSolver::kDense, hetuav::nlp::LinearSolver::kMumps}) {
+    Hs071 p;
+    hetuav::nlp::SolverOptions o;
+    o.linear_solver = ls;
+    o.warm_start = false;
+    const auto r = hetuav::nlp::solve(p, o);
+    ASSERT_EQ(r.status, hetuav::nlp::SolveStatus::kOptimal) << r.message;
+    EXPECT_NEAR(r.objective, 17.0140173, 1e-6);
+    for (int i = 0; i < 4; ++i) EXPECT_NEAR(r.x[static_cast<std::size_t>(i)], x_star[i], 1e-6);
+  }
+}
+
+}  // namespace
