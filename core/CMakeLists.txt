@@ -1,6 +1,7 @@
 # hetuav::core: the system model, precoders and the environment. No JSON, no HTTP.
 add_library(hetuav_core
   src/random.cpp
+  src/blas_threads.cpp
   src/params.cpp
   src/scenario.cpp
   src/channel.cpp
@@ -12,6 +13,8 @@ add_library(hetuav_core
   src/environment.cpp
   src/simple_policies.cpp
   src/expert.cpp
+  src/sca_planner.cpp
+  src/codebook.cpp
   src/observation.cpp
   src/actor.cpp
   src/s2dc.cpp

@@ -14,6 +14,12 @@ add_test(NAME sim.expert_method
     --precoder mrt --slots 5 --out ${CMAKE_CURRENT_BINARY_DIR}/sim-expert)
 set_tests_properties(sim.expert_method PROPERTIES
   PASS_REGULAR_EXPRESSION "expert seed 30: secrecy [0-9.]+ b/s/Hz")
+# SCA-S2DC: the SCA trajectory planner with the S2DC precoder (short: 3 slots, 5 DC iterations).
+add_test(NAME sim.sca_s2dc_method
+  COMMAND hetuav-sim --local --scenario paper-4uav --seeds 30 --methods sca
+    --precoder s2dc --max-iterations 5 --slots 3 --out ${CMAKE_CURRENT_BINARY_DIR}/sim-sca)
+set_tests_properties(sim.sca_s2dc_method PROPERTIES
+  PASS_REGULAR_EXPRESSION "sca seed 30: secrecy [0-9.]+ b/s/Hz")
 add_test(NAME cli.unknown_scenario_fails COMMAND hetuav episode --scenario no-such-scenario)
 set_tests_properties(cli.unknown_scenario_fails PROPERTIES WILL_FAIL TRUE)
 
@@ -26,7 +32,7 @@ set(HETUAV_SERVICE_ENV
   HETUAV_SCENARIOS_DIR=${HETUAV_SCENARIOS_DIR}
   HETUAV_README=${PROJECT_SOURCE_DIR}/README.md)
 foreach(suite ServiceTest OverloadTest LifecycleTest ContractTest DocsTest NginxTest
-    ContractProxyTest SolverFaultTest)
+    ContractProxyTest SolverFaultTest SlowClientTest)
   add_test(NAME service.${suite}
     COMMAND /usr/bin/python3 -m unittest -v test_service.${suite}
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/service)
@@ -34,7 +40,7 @@ foreach(suite ServiceTest OverloadTest LifecycleTest ContractTest DocsTest Nginx
     FIXTURES_REQUIRED test_policy TIMEOUT 300)
 endforeach()
 # Latency assertions (503 at once, probes within 100 ms) need the cores to themselves.
-set_tests_properties(service.OverloadTest PROPERTIES RUN_SERIAL TRUE)
+set_tests_properties(service.OverloadTest service.SlowClientTest PROPERTIES RUN_SERIAL TRUE)
 
 # Client library and harness against the in-process service.
 include(GoogleTest)

@@ -20,6 +20,7 @@
 #include "hetuav/environment.hpp"
 #include "hetuav/expert.hpp"
 #include "hetuav/observation.hpp"
+#include "hetuav/sca_planner.hpp"
 #include "hetuav/simple_policies.hpp"
 
 #ifndef HETUAV_SCENARIOS_DIR
@@ -65,8 +66,8 @@ void SimOptions::validate() const {
   require(!seeds.empty(), "--seeds is empty");
   require(!methods.empty(), "--methods is empty");
   for (const auto& m : methods) {
-    require(m == "policy" || m == "expert" || m == "hover" || m == "random",
-            "unknown method '" + m + "' (available: policy, expert, hover, random)");
+    require(m == "policy" || m == "expert" || m == "sca" || m == "hover" || m == "random",
+            "unknown method '" + m + "' (available: policy, expert, sca, hover, random)");
     if (m == "policy") {
       require(!policy.empty(), "the policy method needs --policy NAME");
       require(!server.empty() || !policies_dir.empty(),
@@ -79,6 +80,16 @@ void SimOptions::validate() const {
   require(!out_dir.empty(), "--out is empty");
   if (deadline_ms) require(*deadline_ms > 0, "--deadline-ms must be positive");
   require(max_iterations >= 1, "--max-iterations must be >= 1");
+}
+
+void set_totals(RunSummary& s, const EpisodeTotals& t, int slots) {
+  s.slots = slots;
+  s.cumulative_secrecy_bps_hz = t.cumulative_secrecy;
+  s.cumulative_objective_bps_hz = t.cumulative_objective;
+  s.energy_j = t.energy_j;
+  s.reward = t.reward;
+  s.collisions = t.collisions;
+  s.out_of_area = t.out_of_area;
 }
 
 json run_summary_json(const RunSummary& s) {
@@ -144,6 +155,7 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
   std::vector<RunSummary> runs;
   const int K = static_cast<int>(sc.uavs.size());
   const HeuristicExpert expert(sc);
+  const ScaPlanner sca(sc);
   for (const auto& method : o.methods) {
     for (const auto seed : o.seeds) {
       std::shared_ptr<Precoder> inner =
@@ -179,6 +191,10 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
         } else if (method == "expert") {
           const auto t0 = Clock::now();
           actions = expert.act(env.state().uav_positions);
+          plan_ms = ms_since(t0);
+        } else if (method == "sca") {
+          const auto t0 = Clock::now();
+          actions = sca.act(env.state().uav_positions);
           plan_ms = ms_since(t0);
         } else {
           pr.state.uav_positions = env.state().uav_positions;
@@ -239,14 +255,7 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
         }
       }
       if (tty) std::fputs("\n", stderr);
-      const EpisodeTotals& t = env.totals();
-      s.slots = sc.params.slots;
-      s.cumulative_secrecy_bps_hz = t.cumulative_secrecy;
-      s.cumulative_objective_bps_hz = t.cumulative_objective;
-      s.energy_j = t.energy_j;
-      s.reward = t.reward;
-      s.collisions = t.collisions;
-      s.out_of_area = t.out_of_area;
+      set_totals(s, env.totals(), sc.params.slots);
       s.wall_s = ms_since(t_run) / 1e3;
       s.mean_precode_ms = precode_ms_total / s.slots;
       s.mean_plan_ms = plan_ms_total / s.slots;

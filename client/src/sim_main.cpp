@@ -10,7 +10,9 @@ int main(int argc, char** argv) {
   app.add_option("--scenario", o.scenario, "Scenario name or JSON file")->capture_default_str();
   app.add_option("--scenarios-dir", o.scenarios_dir, "Directory of named scenarios");
   app.add_option("--seeds", o.seeds, "Channel/motion seeds, e.g. 30,40,50,60")->delimiter(',');
-  app.add_option("--methods", o.methods, "policy, expert, hover, random (comma separated)")
+  app.add_option("--methods", o.methods,
+                 "policy, expert, sca (SCA trajectory; with the s2dc precoder: SCA-S2DC), hover, "
+                 "random (comma separated)")
       ->delimiter(',');
   app.add_option("--policy", o.policy, "Policy name for the policy method");
   app.add_option("--policies", o.policies_dir, "Policy directory (--local policy method)");

@@ -41,14 +41,7 @@ HeuristicExpert::HeuristicExpert(const Scenario& scenario, HeuristicExpertOption
     for (double y = 0.0; y <= D + 1e-9; y += grid) candidates.emplace_back(x, y);
   for (const auto& g : scenario_.gts) candidates.push_back(g.position);
 
-  std::vector<int> order(static_cast<std::size_t>(K));
-  std::iota(order.begin(), order.end(), 0);
-  auto strength = [&](int k) {
-    const auto& u = scenario_.uavs[static_cast<std::size_t>(k)];
-    return u.capacity * u.coverage_m;
-  };
-  std::stable_sort(order.begin(), order.end(),
-                   [&](int a, int b) { return strength(a) > strength(b); });
+  const std::vector<int> order = uavs_by_strength(scenario_);
 
   targets_.assign(static_cast<std::size_t>(K), Vec2::Zero());
   claims_.assign(static_cast<std::size_t>(K), {});

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <numeric>
 #include <stdexcept>
 #include <string>
 
@@ -194,6 +195,18 @@ Scenario make_builtin_scenario(const std::string& name, std::uint64_t seed) {
   }
   s.validate();
   return s;
+}
+
+std::vector<int> uavs_by_strength(const Scenario& scenario) {
+  std::vector<int> order(scenario.uavs.size());
+  std::iota(order.begin(), order.end(), 0);
+  auto strength = [&](int k) {
+    const auto& u = scenario.uavs[static_cast<std::size_t>(k)];
+    return u.capacity * u.coverage_m;
+  };
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return strength(a) > strength(b); });
+  return order;
 }
 
 }  // namespace hetuav

@@ -596,12 +596,10 @@ void Service::shutdown() {
                 s.cfg.drain_grace_ms, s.cfg.drain_timeout_s);
     std::this_thread::sleep_for(
         std::chrono::microseconds(static_cast<long long>(s.cfg.drain_grace_ms * 1e3)));
-    const auto until = Clock::now() + std::chrono::microseconds(
-                                          static_cast<long long>(s.cfg.drain_timeout_s * 1e6));
-    while (s.metrics.requests_in_flight > 0 && Clock::now() < until)
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    const int left = s.metrics.requests_in_flight;
-    if (left > 0) s.log->warn("drain timeout with {} requests in flight", left);
+    // After the grace period no new request is admitted: httplib's stop() closes the listener
+    // and every keep-alive connection ends after the request it is serving (a client that keeps
+    // its connection open must not keep the server alive); run() then joins the workers once
+    // the admitted requests are answered.
     {
       std::lock_guard lock(s.run_mu);
       s.stopped = true;
@@ -612,6 +610,12 @@ void Service::shutdown() {
     while (!s.svr.is_running() && Clock::now() < give_up)
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     s.svr.stop();
+    const auto until = Clock::now() + std::chrono::microseconds(
+                                          static_cast<long long>(s.cfg.drain_timeout_s * 1e6));
+    while (s.metrics.requests_in_flight > 0 && Clock::now() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    const int left = s.metrics.requests_in_flight;
+    if (left > 0) s.log->warn("drain timeout with {} requests in flight", left);
     s.log->info("stopped");
   });
 }

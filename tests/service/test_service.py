@@ -5,8 +5,11 @@ import concurrent.futures as cf
 import copy
 import json
 import os
+import re
 import shutil
 import signal
+import socket
+import subprocess
 import tempfile
 import threading
 import time
@@ -418,6 +421,57 @@ class LifecycleTest(unittest.TestCase):
         finally:
             srv.stop()
 
+    def test_sigterm_under_load_drops_no_admitted_request(self):
+        """Plan traffic on 8 connections and S2DC solves in flight when SIGTERM arrives. Every
+        request the server admitted is answered and reaches its client: the server's access log
+        (written once a response is sent) and the clients agree on the 200s, nothing is left in
+        flight, exit 0. Requests after the drain started are refused at connect, or reset
+        before any response byte when they sat in the accept backlog (never admitted)."""
+        import http.client
+        srv = Server("--drain-grace-ms", "300")
+        stop = threading.Event()
+        results = []
+        lock = threading.Lock()
+
+        def traffic(kind):
+            while not stop.is_set():
+                body = plan_request() if kind == "plan" else {**SMALL, "options": {"deadline_ms": 800}}
+                try:
+                    r = srv.post("/v1/plan" if kind == "plan" else "/v1/precode", body, timeout=30)
+                    out = r.status
+                except ConnectionRefusedError:
+                    out = "refused"  # listener closed: the request was never admitted
+                except (ConnectionResetError, http.client.RemoteDisconnected, BrokenPipeError):
+                    out = "reset"  # no response byte: checked against the server's log below
+                except OSError as e:
+                    out = f"{type(e).__name__}: {e}"
+                with lock:
+                    results.append(out)
+                if out in ("refused", "reset"):
+                    return
+
+        workers = [threading.Thread(target=traffic, args=("plan",)) for _ in range(8)]
+        workers += [threading.Thread(target=traffic, args=("precode",)) for _ in range(2)]
+        try:
+            for w in workers:
+                w.start()
+            time.sleep(1.0)
+            srv.signal(signal.SIGTERM)
+            self.assertEqual(srv.proc.wait(timeout=60), 0)
+            stop.set()
+            for w in workers:
+                w.join(timeout=60)
+            log = srv.read_log()
+            self.assertNotIn("drain timeout", log)
+            served = len(re.findall(r"path=/v1/(?:plan|precode) status=200", log))
+            answered = results.count(200)
+            self.assertGreater(answered, 20)
+            self.assertEqual(served, answered, "a response the server sent never reached its client")
+            self.assertEqual([r for r in results if r not in (200, 503, "refused", "reset")], [])
+        finally:
+            stop.set()
+            srv.stop()
+
     def test_sighup_reload(self):
         tmp = tempfile.mkdtemp(prefix="hetuav-pol-")
         for f in os.listdir(POLICY_DIR):
@@ -502,33 +556,45 @@ class LifecycleTest(unittest.TestCase):
         self.assertIn(b"http_threads", p.stderr)
 
 
+NGINX = "/usr/sbin/nginx"
+
+
+def start_nginx(*backends):
+    """The shipped deploy/nginx config with its upstream ports replaced by `backends` (one or
+    two Servers). Returns (port, process, prefix directory)."""
+    deploy = os.path.join(os.path.dirname(os.path.abspath(os.environ.get("HETUAV_README", "../../README.md"))),
+                          "deploy", "nginx")
+    prefix = tempfile.mkdtemp(prefix="hetuav-nginx-")
+    os.chmod(prefix, 0o755)
+    port = free_port()
+    with open(os.path.join(deploy, "hetuav.conf"), encoding="utf-8") as f:
+        conf = f.read()
+    ports = [b.port for b in backends]
+    conf = conf.replace("127.0.0.1:8081", f"127.0.0.1:{ports[0]}")
+    if len(ports) > 1:
+        conf = conf.replace("127.0.0.1:8082", f"127.0.0.1:{ports[1]}")
+    else:
+        conf = re.sub(r"\n\s*server 127\.0\.0\.1:8082[^\n]*", "", conf)
+    conf = re.sub(r"listen 127\.0\.0\.1:8080;", f"listen 127.0.0.1:{port};", conf)
+    with open(os.path.join(prefix, "hetuav.conf"), "w", encoding="utf-8") as f:
+        f.write(conf)
+    shutil.copy(os.path.join(deploy, "nginx.conf"), prefix)
+    os.makedirs(os.path.join(prefix, "tmp"), mode=0o777)
+    os.chmod(os.path.join(prefix, "tmp"), 0o777)
+    proc = subprocess.Popen([NGINX, "-p", prefix, "-c", os.path.join(prefix, "nginx.conf"),
+                             "-g", "daemon off;"], stderr=subprocess.PIPE)
+    return port, proc, prefix
+
+
 class NginxTest(unittest.TestCase):
     """Two replicas behind deploy/nginx (the shipped config, ports substituted): both serve;
     one is killed mid-run and the other keeps answering with no failed request."""
 
     def test_two_replicas_one_killed(self):
-        import re
-        import subprocess
-        nginx = "/usr/sbin/nginx"
-        if not os.path.exists(nginx):
+        if not os.path.exists(NGINX):
             self.skipTest("nginx is not installed (scripts/setup installs nginx-light)")
-        deploy = os.path.join(os.path.dirname(os.path.abspath(os.environ.get("HETUAV_README", "../../README.md"))),
-                              "deploy", "nginx")
         a, b = Server("--no-access-log"), Server("--no-access-log")
-        prefix = tempfile.mkdtemp(prefix="hetuav-nginx-")
-        os.chmod(prefix, 0o755)
-        port = free_port()
-        with open(os.path.join(deploy, "hetuav.conf"), encoding="utf-8") as f:
-            conf = f.read()
-        conf = conf.replace("127.0.0.1:8081", f"127.0.0.1:{a.port}").replace("127.0.0.1:8082", f"127.0.0.1:{b.port}")
-        conf = re.sub(r"listen 127\.0\.0\.1:8080;", f"listen 127.0.0.1:{port};", conf)
-        with open(os.path.join(prefix, "hetuav.conf"), "w", encoding="utf-8") as f:
-            f.write(conf)
-        shutil.copy(os.path.join(deploy, "nginx.conf"), prefix)
-        os.makedirs(os.path.join(prefix, "tmp"), mode=0o777)
-        os.chmod(os.path.join(prefix, "tmp"), 0o777)
-        proc = subprocess.Popen([nginx, "-p", prefix, "-c", os.path.join(prefix, "nginx.conf"),
-                                 "-g", "daemon off;"], stderr=subprocess.PIPE)
+        port, proc, prefix = start_nginx(a, b)
         try:
             front = a.through(port, proc, "nginx")
             statuses = []
@@ -571,6 +637,113 @@ class NginxTest(unittest.TestCase):
             proc.wait(timeout=10)
             a.stop()
             self.assertEqual(b.stop(), 0)
+            shutil.rmtree(prefix, ignore_errors=True)
+
+
+class SlowClientTest(unittest.TestCase):
+    """Connections that dribble or stall their headers or bodies. httplib 0.11.4 gives every
+    open connection a worker thread (--http-threads) and times out each read separately
+    (--read-timeout-s): a stalled client is dropped after the read timeout plus one keep-alive
+    timeout (httplib answers 400 and waits for a next request); dribblers below the
+    thread budget cost nobody anything; beyond it the shipped nginx front (request buffering,
+    client_header_timeout/client_body_timeout) is the defence, and is tested here too."""
+
+    HEAD = b"POST /v1/plan HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+
+    def open_dribblers(self, port, n, body=False):
+        socks = []
+        for _ in range(n):
+            c = socket.create_connection(("127.0.0.1", port), timeout=5)
+            c.sendall(self.HEAD + (b"Content-Length: 100000\r\n\r\n{" if body else b"X-Slow: "))
+            socks.append(c)
+        return socks
+
+    @staticmethod
+    def dribble(socks, stop, period):
+        while not stop.wait(period):
+            for c in socks:
+                try:
+                    c.sendall(b" ")
+                except OSError:
+                    pass
+
+    def worst_livez(self, srv, n=20, gap=0.05):
+        worst = 0.0
+        for _ in range(n):
+            t = time.monotonic()
+            self.assertEqual(srv.get("/livez", timeout=30).status, 200)
+            worst = max(worst, time.monotonic() - t)
+            time.sleep(gap)
+        return worst
+
+    def test_stalled_clients_are_dropped_after_the_configured_timeouts(self):
+        # httplib answers a request whose read timed out with 400 and then keeps the connection
+        # for one keep-alive timeout: a stalled client holds a thread for read + keep-alive.
+        srv = Server("--http-threads", "8", "--solver-queue", "1", "--read-timeout-s", "1",
+                     "--keepalive-timeout-s", "1", "--no-access-log")
+        socks = []
+        try:
+            # Every worker thread taken by a client that sent half a request and went silent.
+            socks = self.open_dribblers(srv.port, 4) + self.open_dribblers(srv.port, 4, body=True)
+            time.sleep(0.2)
+            t = time.monotonic()
+            self.assertEqual(srv.get("/livez", timeout=30).status, 200)
+            waited = time.monotonic() - t
+            self.assertLess(waited, 1.0 + 1.0 + 1.0,
+                            "health check waited more than the read + keep-alive timeouts")
+            for c in socks:  # the server closed each stalled connection (possibly after a 4xx)
+                c.settimeout(3)
+                data = b""
+                while True:
+                    chunk = c.recv(65536)
+                    if not chunk:
+                        break
+                    data += chunk
+                self.assertTrue(data == b"" or data.startswith(b"HTTP/1.1 4"), data[:80])
+        finally:
+            for c in socks:
+                c.close()
+            srv.stop()
+
+    def check_dribblers_delay_nobody(self, target, port, headers, bodies):
+        """Opens header and body dribblers to `port` and feeds them a byte every 0.5 s while
+        health checks and plans go to `target`; both must stay prompt."""
+        stop = threading.Event()
+        socks = self.open_dribblers(port, headers) + self.open_dribblers(port, bodies, body=True)
+        feeder = threading.Thread(target=self.dribble, args=(socks, stop, 0.5))
+        try:
+            feeder.start()
+            time.sleep(0.3)
+            worst = self.worst_livez(target, n=30)
+            self.assertLess(worst, 0.25,
+                            f"health check took {worst:.3f} s next to {len(socks)} dribblers")
+            for _ in range(10):
+                self.assertEqual(target.post("/v1/plan", plan_request()).status, 200)
+        finally:
+            stop.set()
+            feeder.join()
+            for c in socks:
+                c.close()
+
+    def test_dribblers_below_the_thread_budget_delay_nobody(self):
+        srv = Server("--http-threads", "48", "--read-timeout-s", "2", "--no-access-log")
+        try:
+            self.check_dribblers_delay_nobody(srv, srv.port, 20, 12)
+        finally:
+            srv.stop()
+
+    def test_nginx_front_absorbs_more_dribblers_than_threads(self):
+        if not os.path.exists(NGINX):
+            self.skipTest("nginx is not installed (scripts/setup installs nginx-light)")
+        srv = Server("--http-threads", "8", "--solver-queue", "1", "--no-access-log")
+        port, proc, prefix = start_nginx(srv)
+        try:
+            front = srv.through(port, proc, "nginx")
+            self.check_dribblers_delay_nobody(front, port, 60, 40)
+        finally:
+            proc.terminate()
+            proc.wait(timeout=10)
+            srv.stop()
             shutil.rmtree(prefix, ignore_errors=True)
 
 

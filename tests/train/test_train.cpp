@@ -4,6 +4,8 @@
 // small learning checks that fail if an update rule is wrong.
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -210,6 +212,29 @@ TEST(Replay, EachAgentGetsItsOwnTransitions) {
     // The self token holds this UAV's own normalised position.
     EXPECT_NEAR(b.s[0][0][4].item<double>(), sc.uavs[k].position.x() / sc.params.area_m, 1e-6);
   }
+}
+
+TEST(Replay, OneSharedBufferTakesEveryAgentsTransition) {
+  const Scenario sc = paper();
+  const int n = static_cast<int>(sc.uavs.size() + sc.gts.size() + sc.eves.size());
+  Transition t;
+  for (const auto& u : sc.uavs) t.positions.push_back(u.position);
+  t.next_positions = t.positions;
+  t.actions = {3, 7, 11, 19};
+  t.rewards = {0.1, 0.2, 0.3, 0.4};
+  std::vector<ReplayBuffer> shared;
+  shared.emplace_back(16, n, kTokenFeatures);
+  push_transitions(sc, t, shared);
+  ASSERT_EQ(shared[0].size(), 4);
+  std::mt19937_64 rng(3);
+  const Batch b = shared[0].sample(64, rng);
+  std::set<int> actions;
+  for (int i = 0; i < 64; ++i) actions.insert(b.a[i].item<int>());
+  EXPECT_EQ(actions, (std::set<int>{3, 7, 11, 19}));
+  std::vector<ReplayBuffer> two;
+  two.emplace_back(16, n, kTokenFeatures);
+  two.emplace_back(16, n, kTokenFeatures);
+  EXPECT_THROW(push_transitions(sc, t, two), std::invalid_argument);
 }
 
 TEST(Replay, DatasetRoundTripAndMalformedLines) {
@@ -541,4 +566,36 @@ TEST(Pipeline, LlmCollectDistillAdaptResumeExport) {
   const api::Policy p = api::load_policy(manifest);
   EXPECT_EQ(p.agents.size(), 4u);
   EXPECT_EQ(p.config.d_model, 16);
+
+  // MASAC-S2DC: one buffer of 4 x capacity holding all four UAVs' 40 transitions each.
+  cfg["adapt"]["episodes"] = 1;
+  c = load_config(cfg);
+  adapt(c, "masac", log);
+  torch::serialize::InputArchive ar;
+  ar.load_from((out / "masac" / "checkpoint.pt").string());
+  torch::serialize::InputArchive b0, b1;
+  ASSERT_TRUE(ar.try_read("buffer0", b0));
+  EXPECT_FALSE(ar.try_read("buffer1", b1));
+  const Scenario sc = paper();
+  ReplayBuffer shared(4 * 200, static_cast<int>(sc.uavs.size() + sc.gts.size() + sc.eves.size()),
+                      kTokenFeatures);
+  shared.load(b0);
+  EXPECT_EQ(shared.size(), 4 * 40);
+  EXPECT_EQ(shared.capacity(), 4 * 200);
+
+  // Coupled ISAC: the agents pick movement x codebook entry (150 actions), no S2DC; its greedy
+  // evaluation writes the harness's summary; it is not exportable as a movement policy.
+  adapt(c, "isac-coupled", log);
+  eval_coupled(c, "isac-coupled", {30}, log);
+  std::ifstream sj(out / "eval" / "isac-coupled" / "summary.json");
+  const auto js = nlohmann::json::parse(sj);
+  ASSERT_EQ(js.at("runs").size(), 1u);
+  EXPECT_EQ(js["runs"][0]["method"], "isac-coupled");
+  EXPECT_EQ(js["runs"][0]["slots"], 40);
+  try {
+    export_policy(c, out / "isac-coupled" / "checkpoint.pt", "coupled", log);
+    ADD_FAILURE() << "a coupled checkpoint was exported";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("coupled checkpoint"), std::string::npos) << e.what();
+  }
 }

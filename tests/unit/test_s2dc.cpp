@@ -8,8 +8,10 @@
 #include <thread>
 
 #include "hetuav/baselines.hpp"
+#include "hetuav/codebook.hpp"
 #include "hetuav/random.hpp"
 #include "hetuav/s2dc.hpp"
+#include "nlp/nlp.hpp"
 
 namespace {
 
@@ -325,6 +327,109 @@ TEST(S2dc, PopulationAgainstMatchedFilterAndDirectNlp) {
   EXPECT_GE(ge_mrt, 0.95 * count);
   // The issue's second criterion (S2DC >= direct NLP on 80 %) is NOT met yet: see the note on
   // issue 3 and `hetuav-bench --population`. It is reported above, not asserted.
+}
+
+}  // namespace
+
+// ---- solver faults: Ipopt failing or stopping at its iteration limit --------------------------
+namespace {
+
+struct FaultGuard {  // switches injection off even when an assertion fails
+  FaultGuard(int period, hetuav::nlp::SolveStatus s) {
+    hetuav::nlp::inject_solver_faults(period, s);
+  }
+  ~FaultGuard() { hetuav::nlp::inject_solver_faults(0, hetuav::nlp::SolveStatus::kNumericalError); }
+};
+
+void expect_sound(const hetuav::PrecodeReport& r, const hetuav::PrecodingProblem& prob,
+                  const std::string& what) {
+  const double f_mrt = hetuav::MrtPrecoder().precode(prob, nullptr).evaluation.objective;
+  EXPECT_TRUE(std::isfinite(r.evaluation.objective)) << what;
+  EXPECT_GE(r.evaluation.objective, f_mrt - 1e-9)
+      << what << ": worse than its matched-filter start";
+  EXPECT_TRUE(r.evaluation.power_ok(1e-9)) << what;
+  EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6)) << what;
+  for (const auto& u : r.precoders) {
+    EXPECT_TRUE(u.common.allFinite()) << what;
+    for (const auto& p : u.priv) EXPECT_TRUE(p.allFinite()) << what;
+  }
+  EXPECT_NE(r.status, hetuav::PrecodeStatus::kNoServedGts) << what;
+}
+
+TEST(SolverFaults, EveryConvexStepFailing) {
+  FaultGuard guard(1, hetuav::nlp::SolveStatus::kNumericalError);
+  for (std::uint64_t t = 0; t < 6; ++t) {
+    const auto prob = random_problem(900 + t);
+    if (prob.served_count() == 0) continue;
+    const auto r = hetuav::S2dcPrecoder().precode(prob, nullptr);
+    expect_sound(r, prob, "s2dc, instance " + std::to_string(t));
+    // No DC step was taken: the answer is the best start, and the message says why.
+    EXPECT_EQ(r.iterations, 0);
+    EXPECT_EQ(r.status, hetuav::PrecodeStatus::kMaxIterations);
+    EXPECT_NE(r.message.find("solver failed"), std::string::npos) << r.message;
+    const auto d = hetuav::DirectPrecoder().precode(prob, nullptr);
+    expect_sound(d, prob, "direct, instance " + std::to_string(t));
+  }
+}
+
+TEST(SolverFaults, EveryThirdConvexStepFailing) {
+  FaultGuard guard(3, hetuav::nlp::SolveStatus::kInfeasible);
+  for (std::uint64_t t = 0; t < 6; ++t) {
+    const auto prob = random_problem(910 + t);
+    if (prob.served_count() == 0) continue;
+    expect_sound(hetuav::S2dcPrecoder().precode(prob, nullptr), prob,
+                 "s2dc, instance " + std::to_string(t));
+  }
+}
+
+TEST(SolverFaults, IpoptAtItsIterationLimitEveryStep) {
+  hetuav::S2dcOptions o;
+  o.ipopt_max_iterations = 1;  // every convex step stops at Ipopt's limit with a point
+  o.polish_max_iterations = 1;
+  for (std::uint64_t t = 0; t < 6; ++t) {
+    const auto prob = random_problem(920 + t);
+    if (prob.served_count() == 0) continue;
+    hetuav::S2dcDiagnostics diag;
+    const auto r = hetuav::S2dcPrecoder(o).precode(prob, nullptr, &diag);
+    expect_sound(r, prob, "s2dc, instance " + std::to_string(t));
+    for (const auto& st : diag.starts)
+      for (const auto& s : st.step_status) EXPECT_EQ(s, "iteration_limit");
+  }
+}
+
+}  // namespace
+
+// ---- the coupled baselines' precoding codebook ------------------------------------------------
+
+namespace {
+
+TEST(Codebook, EntriesMatchTheirClosedFormsAndStayFeasible) {
+  EXPECT_EQ(hetuav::codebook_entry_name(0), "mrt/0.0");
+  EXPECT_EQ(hetuav::codebook_entry_name(4), "zf/0.3");
+  EXPECT_THROW(hetuav::codebook_entry_name(hetuav::kCodebookSize), std::invalid_argument);
+  hetuav::CodebookPrecoder cb;
+  EXPECT_THROW(cb.set_choices({0, 6}), std::invalid_argument);
+  for (std::uint64_t seed = 0; seed < 8; ++seed) {
+    const auto prob = random_problem(700 + seed);
+    if (prob.served_count() == 0) continue;
+    const std::size_t K = prob.served.size();
+    // Every UAV on entry 0 is the matched filter; every UAV on entry 3 is null-steering.
+    cb.set_choices(std::vector<int>(K, 0));
+    const auto r0 = cb.precode(prob, nullptr);
+    EXPECT_NEAR(r0.evaluation.objective,
+                hetuav::MrtPrecoder().precode(prob, nullptr).evaluation.objective, 1e-12);
+    cb.set_choices(std::vector<int>(K, 3));
+    EXPECT_NEAR(cb.precode(prob, nullptr).evaluation.objective,
+                hetuav::ZfPrecoder().precode(prob, nullptr).evaluation.objective, 1e-12);
+    // Mixed entries with common streams: budgets and the common-secrecy constraint hold.
+    std::vector<int> mixed;
+    for (std::size_t k = 0; k < K; ++k) mixed.push_back(static_cast<int>((seed + k * 5) % 6));
+    cb.set_choices(mixed);
+    const auto r = cb.precode(prob, nullptr);
+    EXPECT_TRUE(r.evaluation.power_ok(1e-9));
+    EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6));
+    EXPECT_TRUE(std::isfinite(r.evaluation.objective));
+  }
 }
 
 }  // namespace

@@ -26,8 +26,12 @@ int main(int argc, char** argv) {
   auto* c_adapt = app.add_subcommand("adapt", "online ISAC -> RUN/checkpoint.pt");
   std::string run = "guided";
   common(c_adapt);
-  c_adapt->add_option("--run", run, "guided (from distilled.pt) | scratch (ISAC-S2DC)")
-      ->check(CLI::IsMember({"guided", "scratch"}));
+  c_adapt
+      ->add_option("--run", run,
+                   "guided (from distilled.pt) | scratch (ISAC-S2DC) | masac (MASAC-S2DC: "
+                   "one replay buffer shared by all UAVs) | isac-coupled | masac-coupled "
+                   "(ISAC / MASAC picking precoding from the codebook, no S2DC)")
+      ->check(CLI::IsMember({"guided", "scratch", "masac", "isac-coupled", "masac-coupled"}));
   auto* c_export = app.add_subcommand("export", "a checkpoint -> policies/NAME.{json,safetensors}");
   std::string checkpoint, name;
   common(c_export);
@@ -41,6 +45,13 @@ int main(int argc, char** argv) {
   c_eval->add_option("--policies", policies, "exported policy names")->delimiter(',')->required();
   bool merge_only = false;
   c_eval->add_flag("--merge-only", merge_only, "only merge the outputs of an earlier eval");
+  auto* c_evc = app.add_subcommand("eval-coupled",
+                                   "greedy episodes of a coupled run -> eval/RUN/summary.json");
+  std::string coupled_run = "isac-coupled";
+  common(c_evc);
+  c_evc->add_option("--run", coupled_run, "isac-coupled | masac-coupled")
+      ->check(CLI::IsMember({"isac-coupled", "masac-coupled"}));
+  c_evc->add_option("--seeds", seeds, "channel seeds")->delimiter(',');
   auto* c_show = app.add_subcommand("config", "print the resolved configuration");
   common(c_show);
   CLI11_PARSE(app, argc, argv);
@@ -68,6 +79,8 @@ int main(int argc, char** argv) {
               ? (std::filesystem::path(cfg.out) / "guided" / "checkpoint.pt").string()
               : checkpoint;
       export_policy(cfg, ck, name.empty() ? cfg.policy_name : name, std::cout);
+    } else if (c_evc->parsed()) {
+      eval_coupled(cfg, coupled_run, seeds, std::cout);
     } else if (c_eval->parsed()) {
       if (merge_only)
         merge_eval(cfg, policies, std::cout);

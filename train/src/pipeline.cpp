@@ -1,6 +1,5 @@
 #include "hetuav/train/pipeline.hpp"
 
-#include <dlfcn.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -13,7 +12,9 @@
 #include "hetuav/api/policy_file.hpp"
 #include "hetuav/api/scenario_json.hpp"
 #include "hetuav/baselines.hpp"
+#include "hetuav/blas_threads.hpp"
 #include "hetuav/client/sim.hpp"
+#include "hetuav/codebook.hpp"
 #include "hetuav/environment.hpp"
 #include "hetuav/expert.hpp"
 #include "hetuav/random.hpp"
@@ -59,7 +60,8 @@ class Progress {
 /// One agent per UAV, saved and loaded as one archive.
 struct Team {
   std::vector<std::unique_ptr<SacAgent>> agents;
-  Team(const SacConfig& sc, int uavs) {
+  int codebook = 0;  ///< precoding codebook size of coupled runs (0: movement actions only)
+  Team(const SacConfig& sc, int uavs, int codebook_size = 0) : codebook(codebook_size) {
     for (int k = 0; k < uavs; ++k) agents.push_back(std::make_unique<SacAgent>(sc));
   }
   void save(const fs::path& path, std::int64_t episode, const std::vector<ReplayBuffer>* buffers) {
@@ -68,14 +70,16 @@ struct Team {
       torch::serialize::OutputArchive sub;
       agents[k]->save(sub);
       ar.write("agent" + std::to_string(k), sub);
-      if (buffers) {
-        torch::serialize::OutputArchive b;
-        (*buffers)[k].save(b);
-        ar.write("buffer" + std::to_string(k), b);
-      }
+    }
+    // One buffer per agent (ISAC) or one shared by all (MASAC).
+    for (std::size_t k = 0; buffers && k < buffers->size(); ++k) {
+      torch::serialize::OutputArchive b;
+      (*buffers)[k].save(b);
+      ar.write("buffer" + std::to_string(k), b);
     }
     ar.write("episode", torch::tensor(episode));
     ar.write("agents", torch::tensor(static_cast<std::int64_t>(agents.size())));
+    ar.write("codebook", torch::tensor(static_cast<std::int64_t>(codebook)));
     const fs::path tmp = path.string() + ".tmp";
     ar.save_to(tmp.string());
     fs::rename(tmp, path);
@@ -84,7 +88,15 @@ struct Team {
   std::int64_t load(const fs::path& path, std::vector<ReplayBuffer>* buffers) {
     torch::serialize::InputArchive ar;
     ar.load_from(path.string());
-    torch::Tensor n;
+    torch::Tensor n, cb;
+    const std::int64_t stored_codebook = ar.try_read("codebook", cb) ? cb.item<std::int64_t>() : 0;
+    if (stored_codebook != codebook)
+      throw std::runtime_error(
+          path.string() + (stored_codebook > 0
+                               ? ": a coupled checkpoint (movement x precoding codebook actions); "
+                                 "use it with a coupled run (eval-coupled), it cannot be exported "
+                                 "as a movement policy"
+                               : ": a movement-only checkpoint, not a coupled run's"));
     ar.read("agents", n);
     if (n.item<std::int64_t>() != static_cast<std::int64_t>(agents.size()))
       throw std::runtime_error(path.string() + ": has " + std::to_string(n.item<std::int64_t>()) +
@@ -94,10 +106,10 @@ struct Team {
       torch::serialize::InputArchive sub;
       ar.read("agent" + std::to_string(k), sub);
       agents[k]->load(sub);
-      if (buffers) {
-        torch::serialize::InputArchive b;
-        if (ar.try_read("buffer" + std::to_string(k), b)) (*buffers)[k].load(b);
-      }
+    }
+    for (std::size_t k = 0; buffers && k < buffers->size(); ++k) {
+      torch::serialize::InputArchive b;
+      if (ar.try_read("buffer" + std::to_string(k), b)) (*buffers)[k].load(b);
     }
     torch::Tensor e;
     ar.read("episode", e);
@@ -139,9 +151,7 @@ void set_threads(const TrainConfig& c) {
   // OpenBLAS (LibTorch's BLAS on Debian) starts its own thread pool at load time; with
   // LibTorch's threads on top, 2 cores are oversubscribed (measured: a distillation update
   // 25 % slower). Its pool follows the configured thread count when the library is present.
-  using SetThreads = void (*)(int);
-  if (auto* f = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads")))
-    f(c.threads);
+  set_blas_threads(c.threads);
   torch::set_num_threads(c.threads);
   torch::manual_seed(c.seed);
 }
@@ -275,9 +285,42 @@ void distill(const TrainConfig& c, std::ostream& log) {
       << secs_since(t0) << " s\n";
 }
 
+namespace {
+
+// Sets each UAV's codebook entry and returns the movement actions of joint actions.
+std::vector<int> split_coupled(const std::vector<int>& joint, CodebookPrecoder& codebook) {
+  std::vector<int> moves, entries;
+  for (const int j : joint) {
+    moves.push_back(j / kCodebookSize);
+    entries.push_back(j % kCodebookSize);
+  }
+  codebook.set_choices(entries);
+  return moves;
+}
+
+bool is_coupled(const std::string& run) { return run == "isac-coupled" || run == "masac-coupled"; }
+
+// Coupled runs act over movement x codebook: joint = movement * kCodebookSize + entry.
+SacConfig coupled_sac(const TrainConfig& c, const Scenario& sc) {
+  SacConfig s = c.sac;
+  s.actor.actions = ActionSpace(sc.params).size() * kCodebookSize;
+  s.critic.actions = s.actor.actions;
+  return s;
+}
+
+}  // namespace
+
 void adapt(const TrainConfig& c, const std::string& run, std::ostream& log) {
-  if (run != "guided" && run != "scratch")
-    throw std::invalid_argument("adapt: run must be guided or scratch");
+  if (run != "guided" && run != "scratch" && run != "masac" && !is_coupled(run))
+    throw std::invalid_argument(
+        "adapt: run must be guided, scratch, masac, isac-coupled or masac-coupled");
+  // masac (the paper's MASAC-S2DC): from random networks like scratch, but every UAV's
+  // transitions go into one replay buffer that all agents sample (shared experience; the
+  // ego-centric tokens carry each UAV's own capacity and coverage).
+  // isac-coupled / masac-coupled (the paper's ISAC and MASAC): from random networks, each agent
+  // also picks its UAV's precoding from the codebook (hetuav/codebook.hpp); no S2DC in the loop.
+  const bool shared = run == "masac" || run == "masac-coupled";
+  const bool coupled = is_coupled(run);
   set_threads(c);
   const Scenario sc = load_scenario(c);
   const int K = static_cast<int>(sc.uavs.size());
@@ -285,9 +328,12 @@ void adapt(const TrainConfig& c, const std::string& run, std::ostream& log) {
   const fs::path dir = fs::path(c.out) / run;
   fs::create_directories(dir);
   const fs::path ckpt = dir / "checkpoint.pt";
-  Team team(c.sac, K);
+  Team team(coupled ? coupled_sac(c, sc) : c.sac, K, coupled ? kCodebookSize : 0);
   std::vector<ReplayBuffer> buffers;
-  for (int k = 0; k < K; ++k) buffers.emplace_back(c.buffer, n, kTokenFeatures);
+  if (shared)
+    buffers.emplace_back(c.buffer * K, n, kTokenFeatures);  // same total memory as K buffers
+  else
+    for (int k = 0; k < K; ++k) buffers.emplace_back(c.buffer, n, kTokenFeatures);
   std::int64_t start = 0;
   const bool resume = fs::exists(ckpt);
   if (resume) {
@@ -304,10 +350,16 @@ void adapt(const TrainConfig& c, const std::string& run, std::ostream& log) {
   if (!resume)
     csv << "episode,seed,reward,cumulative_secrecy_bps_hz,energy_j,collisions,out_of_area,alpha,"
            "entropy,q_loss,wall_s\n";
-  Environment env(sc, reward_precoder(c));
+  const auto codebook = std::make_shared<CodebookPrecoder>();
+  Environment env(sc, coupled ? std::shared_ptr<Precoder>(codebook) : reward_precoder(c));
   // Streams keyed by the episode we start at, so a resumed run does not replay episode 0's draws.
+  const std::uint64_t run_key = run == "guided"         ? 1
+                                : run == "scratch"      ? 2
+                                : run == "masac"        ? 3
+                                : run == "isac-coupled" ? 4
+                                                        : 5;
   torch::Generator gen = at::detail::createCPUGenerator(
-      c.seed * 7919 + (run == "guided" ? 1 : 2) + static_cast<std::uint64_t>(start) * 1000003);
+      c.seed * 7919 + run_key + static_cast<std::uint64_t>(start) * 1000003);
   std::mt19937_64 rng(c.seed * 104729 + static_cast<std::uint64_t>(start));
   Progress progress;
   const auto t0 = Clock::now();
@@ -326,13 +378,18 @@ void adapt(const TrainConfig& c, const std::string& run, std::ostream& log) {
         encode_observation(s, k, tok);
         actions.push_back(team.agents[static_cast<std::size_t>(k)]->act(tok, false, gen));
       }
+      const std::vector<int> joint = actions;
+      if (coupled) actions = split_coupled(joint, *codebook);
       const StepResult r = env.step(actions);
-      push_transitions(sc, to_transition(static_cast<int>(e), seed, before, r, run), buffers);
+      Transition tr = to_transition(static_cast<int>(e), seed, before, r, run);
+      if (coupled) tr.actions = joint;
+      push_transitions(sc, tr, buffers);
       if (buffers[0].size() >= c.adapt_batch) {
         for (int u = 0; u < c.updates_per_slot; ++u)
           for (int k = 0; k < K; ++k) {
+            const auto& buf = buffers[shared ? 0 : static_cast<std::size_t>(k)];
             const auto st = team.agents[static_cast<std::size_t>(k)]->update(
-                buffers[static_cast<std::size_t>(k)].sample(c.adapt_batch, rng), 0.0, true);
+                buf.sample(c.adapt_batch, rng), 0.0, true);
             ent += st.entropy;
             qloss += st.q_loss;
             ++updates;
@@ -443,6 +500,65 @@ void merge_eval(const TrainConfig& c, const std::vector<std::string>& policies, 
   std::ofstream(out / "summary.json") << merged.dump(2) << "\n";
   const std::string table = client::summary_table(all);
   std::ofstream(out / "summary.md") << "# " << c.scenario << ": trained policies vs baselines\n\n"
+                                    << table;
+  log << table;
+}
+
+void eval_coupled(const TrainConfig& c, const std::string& run,
+                  const std::vector<std::uint64_t>& seeds, std::ostream& log) {
+  if (!is_coupled(run))
+    throw std::invalid_argument("eval-coupled: run must be isac-coupled or masac-coupled");
+  set_threads(c);
+  const Scenario sc = load_scenario(c);
+  const int K = static_cast<int>(sc.uavs.size());
+  Team team(coupled_sac(c, sc), K, kCodebookSize);
+  const fs::path ckpt = fs::path(c.out) / run / "checkpoint.pt";
+  if (!fs::exists(ckpt))
+    throw std::runtime_error("eval-coupled: " + ckpt.string() + " missing (run adapt --run " + run +
+                             ")");
+  team.load(ckpt, nullptr);
+  const fs::path out = fs::path(c.out) / "eval" / run;
+  fs::create_directories(out);
+  const auto codebook = std::make_shared<CodebookPrecoder>();
+  torch::Generator gen = at::detail::createCPUGenerator(c.seed);
+  std::vector<client::RunSummary> runs;
+  nlohmann::json js = {
+      {"scenario", sc.name}, {"precoder", "codebook"}, {"runs", nlohmann::json::array()}};
+  TokenMatrix tok;
+  torch::NoGradGuard ng;
+  for (const auto seed : seeds) {
+    Environment env(sc, codebook);
+    env.reset(seed);
+    const auto t0 = Clock::now();
+    double plan_s = 0.0, precode_ms = 0.0;
+    while (!env.done()) {
+      const auto tp = Clock::now();
+      const SwarmState s = swarm_state(sc, env.state().uav_positions);
+      std::vector<int> joint;
+      for (int k = 0; k < K; ++k) {
+        encode_observation(s, k, tok);
+        joint.push_back(team.agents[static_cast<std::size_t>(k)]->act(tok, true, gen));
+      }
+      const auto moves = split_coupled(joint, *codebook);
+      plan_s += secs_since(tp);
+      precode_ms += env.step(moves).precode.solve_ms;
+    }
+    const auto& T = env.totals();
+    client::RunSummary r;
+    r.method = run;
+    r.seed = seed;
+    client::set_totals(r, T, sc.params.slots);
+    r.wall_s = secs_since(t0);
+    r.mean_plan_ms = 1000.0 * plan_s / sc.params.slots;
+    r.mean_precode_ms = precode_ms / sc.params.slots;
+    js["runs"].push_back(client::run_summary_json(r));
+    runs.push_back(r);
+    log << run << " seed " << seed << ": secrecy " << T.cumulative_secrecy << " energy "
+        << T.energy_j << " reward " << T.reward << "\n";
+  }
+  std::ofstream(out / "summary.json") << js.dump(2) << "\n";
+  const std::string table = client::summary_table(runs);
+  std::ofstream(out / "summary.md") << "# " << c.scenario << ": " << run << " (greedy)\n\n"
                                     << table;
   log << table;
 }

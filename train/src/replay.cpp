@@ -174,10 +174,13 @@ void push_transitions(const Scenario& sc, const Transition& t, std::vector<Repla
   const SwarmState s = swarm_state(sc, t.positions);
   const SwarmState s2 = swarm_state(sc, t.next_positions);
   TokenMatrix a, b;
-  for (std::size_t k = 0; k < buffers.size(); ++k) {
+  const std::size_t K = t.actions.size();
+  if (buffers.size() != 1 && buffers.size() != K)
+    throw std::invalid_argument("push_transitions: need one buffer per UAV or one shared buffer");
+  for (std::size_t k = 0; k < K; ++k) {
     encode_observation(s, static_cast<int>(k), a);
     encode_observation(s2, static_cast<int>(k), b);
-    buffers[k].push(a, t.actions[k], t.rewards[k], b, t.done);
+    buffers[buffers.size() == 1 ? 0 : k].push(a, t.actions[k], t.rewards[k], b, t.done);
   }
 }
 

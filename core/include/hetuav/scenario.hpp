@@ -53,6 +53,10 @@ struct Scenario {
   double w_ec() const;  ///< resolved energy reward weight
 };
 
+/// UAV indices by decreasing capacity x coverage radius (ties: lower index first): the order in
+/// which the heuristic expert and the SCA planner let UAVs claim GTs.
+std::vector<int> uavs_by_strength(const Scenario& scenario);
+
 /// The hot-spot centres of a seed: uniform in [margin*D, (1-margin)*D]^2.
 std::vector<Vec2> hotspot_centres(const HotspotGenerator& gen, double area_m, std::uint64_t seed);
 /// Places `count` GTs around hot spots: GT i < round(fraction*count) is centre (i mod hotspots)

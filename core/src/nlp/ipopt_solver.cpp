@@ -7,11 +7,13 @@
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <mutex>
 #include <stdexcept>
 
 #include "dense_kkt.hpp"
+#include "hetuav/blas_threads.hpp"
 #include "nlp.hpp"
 
 namespace hetuav::nlp {
@@ -67,6 +69,10 @@ void keep_freed_memory() {
   mallopt(M_TRIM_THRESHOLD, 512 << 20);
   mallopt(M_TOP_PAD, 16 << 20);
 }
+
+std::atomic<int> g_fault_period{0};
+std::atomic<int> g_fault_counter{0};
+std::atomic<SolveStatus> g_fault_status{SolveStatus::kNumericalError};
 
 std::mutex& ipopt_mutex() {
   static std::mutex m;
@@ -204,9 +210,20 @@ void SolverOptions::validate() const {
   if (max_iter < 1) throw std::invalid_argument("nlp: max_iter must be >= 1");
 }
 
+void inject_solver_faults(int period, SolveStatus status) {
+  g_fault_status = status;
+  g_fault_counter = 0;
+  g_fault_period = period < 0 ? 0 : period;
+}
+
 SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
   options.validate();
   SolveResult result;
+  if (const int period = g_fault_period.load(); period > 0 && ++g_fault_counter % period == 0) {
+    result.status = g_fault_status;
+    result.message = "injected solver fault";
+    return result;
+  }
   if (options.deadline && std::chrono::steady_clock::now() >= *options.deadline) {
     result.status = SolveStatus::kTimeLimit;
     result.message = "deadline passed before the solve";
@@ -220,6 +237,7 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
   static bool initialised = false;
   if (!initialised) {
     keep_freed_memory();
+    limit_blas_threads_by_default();
     app = new Ipopt::IpoptApplication(false, false);
     if (app->Initialize("") != Ipopt::Solve_Succeeded) {
       result.message = "Ipopt failed to initialise";

@@ -73,8 +73,14 @@ struct SolveResult {
   std::string message;
 };
 
-/// Solves the NLP with Ipopt (exact Hessian, silent; linear solver per SolverOptions). Thread-safe: Ipopt 3.11 with
-/// sequential MUMPS is not re-entrant, so calls are serialised by a process-wide mutex.
+/// Fault injection for white-box tests (tests see core/src; nothing else calls it): from now
+/// on every `period`-th solve returns `status` without a primal point, as a crashed or failed
+/// Ipopt would. period 0 switches it off. Process-wide.
+void inject_solver_faults(int period, SolveStatus status);
+
+/// Solves the NLP with Ipopt (exact Hessian, silent; linear solver per SolverOptions). Thread-safe:
+/// Ipopt 3.11 with sequential MUMPS is not re-entrant, so calls are serialised by a process-wide
+/// mutex.
 SolveResult solve(SmoothNlp& nlp, const SolverOptions& options);
 
 }  // namespace hetuav::nlp

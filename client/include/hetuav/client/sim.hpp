@@ -11,13 +11,15 @@
 #include <string>
 #include <vector>
 
+#include "hetuav/environment.hpp"
+
 namespace hetuav::client {
 
 struct SimOptions {
   std::string scenario = "paper-4uav";  ///< name (scenarios_dir) or JSON file
   std::string scenarios_dir;            ///< default: the source tree's scenarios/
   std::vector<std::uint64_t> seeds = {30};
-  std::vector<std::string> methods = {"hover"};  ///< policy, expert, hover, random
+  std::vector<std::string> methods = {"hover"};  ///< policy, expert, sca, hover, random
   std::string policy;                            ///< for the policy method
   std::string policies_dir;                      ///< --local policy method: where it lives
   int slots = 0;                                 ///< 0: the scenario's N_T
@@ -40,6 +42,9 @@ struct RunSummary {
   double wall_s = 0.0, mean_precode_ms = 0.0, mean_plan_ms = 0.0;
   int retries = 0;
 };
+
+/// Copies an episode's totals (and N_T) into a summary.
+void set_totals(RunSummary& s, const EpisodeTotals& totals, int slots);
 
 /// One run as in summary.json's "runs" array, and back (the trainer merges summaries).
 nlohmann::json run_summary_json(const RunSummary& s);

@@ -39,7 +39,9 @@ struct ServerConfig {
   int keepalive_timeout_s = 5;  ///< idle keep-alive connection lifetime
   int keepalive_max_requests = 1000;
   /// SIGTERM: readiness fails at once; after drain_grace_ms (time for a load balancer to see
-  /// it) the server waits up to drain_timeout_s for in-flight requests, then exits 0.
+  /// it) the listener closes and keep-alive connections end after their current request (no new
+  /// request is admitted); the admitted ones are answered (waited for up to drain_timeout_s,
+  /// logged beyond), then the server exits 0.
   double drain_grace_ms = 0.0;
   double drain_timeout_s = 30.0;
   int listen_backlog = 1024;

@@ -21,7 +21,10 @@ void collect(const TrainConfig& c, std::ostream& log, int shard = 0, int shards 
 /// Discrete CQL + SAC actor loss per UAV on every dataset*.jsonl under out.
 void distill(const TrainConfig& c, std::ostream& log);
 /// Online ISAC: run "guided" starts from distilled.pt, run "scratch" from random networks
-/// (the ISAC-S2DC baseline). Continues from <run>/checkpoint.pt when it exists.
+/// (the ISAC-S2DC baseline), "masac" from random networks with one replay buffer shared by all
+/// UAVs (MASAC-S2DC), "isac-coupled" / "masac-coupled" from random networks acting over
+/// movement x precoding codebook (hetuav/codebook.hpp; the paper's ISAC and MASAC, no S2DC).
+/// Continues from <run>/checkpoint.pt when it exists.
 void adapt(const TrainConfig& c, const std::string& run, std::ostream& log);
 /// Exports the actors of a checkpoint (distilled.pt or <run>/checkpoint.pt) as a policy; the
 /// written file is loaded back (the loader checks the LibTorch test vectors on the Eigen engine).
@@ -30,6 +33,10 @@ std::filesystem::path export_policy(const TrainConfig& c, const std::filesystem:
 /// Episodes of the scenario for `seeds`: every exported policy under out/policies plus the
 /// heuristic expert, hover and random, each into out/eval/<policy> and out/eval/baselines;
 /// then merge_eval.
+/// Greedy episodes of a coupled run's checkpoint (OUT/RUN/checkpoint.pt) on `seeds`, precoding
+/// from the codebook its agents pick -> OUT/eval/RUN/summary.{json,md} (the harness's format).
+void eval_coupled(const TrainConfig& c, const std::string& run,
+                  const std::vector<std::uint64_t>& seeds, std::ostream& log);
 void evaluate(const TrainConfig& c, const std::vector<std::uint64_t>& seeds,
               const std::vector<std::string>& policies, std::ostream& log);
 

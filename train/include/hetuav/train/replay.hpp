@@ -65,7 +65,8 @@ void write_transition(std::ostream& out, const Transition& t);
 std::vector<Transition> read_dataset(const std::filesystem::path& path, DatasetHeader* header,
                                      int expect_uavs = 0);
 
-/// Pushes the K per-UAV transitions of `t` into buffers[k].
+/// Pushes the K per-UAV transitions of `t` into buffers[k], or all into buffers[0] when there is
+/// one shared buffer (MASAC); any other buffer count throws std::invalid_argument.
 void push_transitions(const Scenario& scenario, const Transition& t,
                       std::vector<ReplayBuffer>& buffers);
 
