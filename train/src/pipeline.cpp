@@ -64,6 +64,17 @@ struct Team {
   Team(const SacConfig& sc, int uavs, int codebook_size = 0) : codebook(codebook_size) {
     for (int k = 0; k < uavs; ++k) agents.push_back(std::make_unique<SacAgent>(sc));
   }
+  /// Every agent's action for the swarm at `positions` (greedy or sampled); `tok` is scratch.
+  std::vector<int> act(const Scenario& sc, const std::vector<Vec2>& positions, bool greedy,
+                       torch::Generator& gen, TokenMatrix& tok) {
+    const SwarmState s = swarm_state(sc, positions);
+    std::vector<int> actions;
+    for (std::size_t k = 0; k < agents.size(); ++k) {
+      encode_observation(s, static_cast<int>(k), tok);
+      actions.push_back(agents[k]->act(tok, greedy, gen));
+    }
+    return actions;
+  }
   void save(const fs::path& path, std::int64_t episode, const std::vector<ReplayBuffer>* buffers) {
     torch::serialize::OutputArchive ar;
     for (std::size_t k = 0; k < agents.size(); ++k) {
@@ -372,17 +383,12 @@ void adapt(const TrainConfig& c, const std::string& run, std::ostream& log) {
     int updates = 0;
     while (!env.done()) {
       const std::vector<Vec2> before = env.state().uav_positions;
-      const SwarmState s = swarm_state(sc, before);
-      std::vector<int> actions;
-      for (int k = 0; k < K; ++k) {
-        encode_observation(s, k, tok);
-        actions.push_back(team.agents[static_cast<std::size_t>(k)]->act(tok, false, gen));
-      }
-      const std::vector<int> joint = actions;
-      if (coupled) actions = split_coupled(joint, *codebook);
-      const StepResult r = env.step(actions);
+      const std::vector<int> actions = team.act(sc, before, false, gen, tok);
+      // Coupled agents act over movement x codebook: the environment gets the movements, the
+      // replay buffer the joint actions the agents chose.
+      const StepResult r = env.step(coupled ? split_coupled(actions, *codebook) : actions);
       Transition tr = to_transition(static_cast<int>(e), seed, before, r, run);
-      if (coupled) tr.actions = joint;
+      if (coupled) tr.actions = actions;
       push_transitions(sc, tr, buffers);
       if (buffers[0].size() >= c.adapt_batch) {
         for (int u = 0; u < c.updates_per_slot; ++u)
@@ -533,13 +539,8 @@ void eval_coupled(const TrainConfig& c, const std::string& run,
     double plan_s = 0.0, precode_ms = 0.0;
     while (!env.done()) {
       const auto tp = Clock::now();
-      const SwarmState s = swarm_state(sc, env.state().uav_positions);
-      std::vector<int> joint;
-      for (int k = 0; k < K; ++k) {
-        encode_observation(s, k, tok);
-        joint.push_back(team.agents[static_cast<std::size_t>(k)]->act(tok, true, gen));
-      }
-      const auto moves = split_coupled(joint, *codebook);
+      const auto moves =
+          split_coupled(team.act(sc, env.state().uav_positions, true, gen, tok), *codebook);
       plan_s += secs_since(tp);
       precode_ms += env.step(moves).precode.solve_ms;
     }
