@@ -13,6 +13,7 @@
 #include "hetuav/actor.hpp"
 #include "hetuav/random.hpp"
 #include "hetuav/scenario.hpp"
+#include "hetuav/worker_pool.hpp"
 #ifdef HETUAV_BENCH_TORCH
 #include "hetuav/train/nets.hpp"
 #endif
@@ -20,61 +21,55 @@
 namespace {
 using namespace hetuav;
 
-std::shared_ptr<const ActorWeights> random_actor(std::uint64_t seed) {
-  ActorWeights w;
-  allocate_actor(w);
-  Rng rng(seed);
-  for (const auto& spec : actor_tensor_specs(w.config)) {
-    float* p = actor_tensor_data(w, spec.name);
-    std::size_t n = 1;
-    for (int d : spec.shape) n *= static_cast<std::size_t>(d);
-    const double fan = spec.shape.size() == 2 ? spec.shape[1] : 1.0;
-    for (std::size_t i = 0; i < n; ++i) p[i] = static_cast<float>(rng.normal() / std::sqrt(fan));
-  }
-  return std::make_shared<const ActorWeights>(std::move(w));
-}
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"hetuav-bench-plan: swarm inference time against the paper's 15-16 ms"};
   int reps = 500;
+  int threads = 2;
   app.add_option("--reps", reps, "Swarm decisions timed per scenario")->capture_default_str();
+  app.add_option("--threads", threads, "Threads of the parallel run (the service's default)")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 #ifdef HETUAV_BENCH_TORCH
-  torch::set_num_threads(2);
+  torch::set_num_threads(threads);
 #endif
   std::printf(
-      "| scenario | UAVs | tokens per UAV | paper (ms) | median (ms) | p90 (ms) | paper / ours "
-      "| LibTorch per UAV median (ms) | LibTorch batched median (ms) | LibTorch best / ours |\n");
-  std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
+      "| scenario | UAVs | tokens per UAV | paper (ms) | 1 thread median (ms) | 1 thread p90 "
+      "(ms) | %d threads median (ms) | %d threads p90 (ms) | paper / ours | LibTorch per UAV "
+      "median (ms) | LibTorch batched median (ms) | LibTorch best / ours |\n",
+      threads, threads);
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  WorkerPool pool(threads);
   for (const char* name : {"paper-4uav", "scale-10"}) {
     const Scenario sc = make_builtin_scenario(name, 30);
     std::vector<Vec2> start;
     for (const auto& u : sc.uavs) start.push_back(u.position);
     const SwarmState s = swarm_state(sc, start);
-    std::vector<ActorNetwork> nets;
     std::vector<std::shared_ptr<const ActorWeights>> weights;
-    for (std::size_t k = 0; k < sc.uavs.size(); ++k) {
-      weights.push_back(random_actor(k + 1));
-      nets.emplace_back(weights.back());
-    }
-    TokenMatrix tok;
-    VecF logits;
+    for (std::size_t k = 0; k < sc.uavs.size(); ++k)
+      weights.push_back(random_actor(ActorConfig{}, k + 1));
+    std::vector<VecF> probs;
     float sink = 0.0f;
-    std::vector<double> ms;
-    for (int r = 0; r < reps + 20; ++r) {
-      const auto t0 = std::chrono::steady_clock::now();
-      for (std::size_t k = 0; k < nets.size(); ++k) {
-        encode_observation(s, static_cast<int>(k), tok);
-        nets[k].logits(tok, logits);
-        sink += logits[0];
+    // One swarm decision = swarm_probabilities (encode + actor + softmax for every UAV), as
+    // /v1/plan runs it; serially and spread over a pool of `threads`.
+    auto time_swarm = [&](WorkerPool* pool) {
+      std::vector<double> ms;
+      for (int r = 0; r < reps + 20; ++r) {
+        const auto t0 = std::chrono::steady_clock::now();
+        swarm_probabilities(s, weights, probs, pool);
+        sink += probs[0][0];
+        const double t =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                .count();
+        if (r >= 20) ms.push_back(t);  // after warm-up
       }
-      const double t =
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      if (r >= 20) ms.push_back(t);  // after warm-up
-    }
-    std::sort(ms.begin(), ms.end());
-    const double med = ms[ms.size() / 2], p90 = ms[(ms.size() * 9) / 10];
+      std::sort(ms.begin(), ms.end());
+      return std::make_pair(ms[ms.size() / 2], ms[(ms.size() * 9) / 10]);
+    };
+    const auto [med1, p90_1] = time_swarm(nullptr);
+    const auto [med, p90] = time_swarm(&pool);
     const double paper = std::string(name) == "paper-4uav" ? 15.27 : 16.12;
     std::string torch_cols = " n/a (built without LibTorch) | n/a | n/a |";
 #ifdef HETUAV_BENCH_TORCH
@@ -89,7 +84,8 @@ int main(int argc, char** argv) {
         tnets.back()->eval();
       }
       std::vector<torch::Tensor> toks;
-      for (std::size_t k = 0; k < nets.size(); ++k) {
+      TokenMatrix tok;
+      for (std::size_t k = 0; k < weights.size(); ++k) {
         encode_observation(s, static_cast<int>(k), tok);
         toks.push_back(train::tokens_tensor(tok));
       }
@@ -122,9 +118,9 @@ int main(int argc, char** argv) {
       torch_cols = buf;
     }
 #endif
-    std::printf("| %s | %zu | %d | %.2f | %.3f | %.3f | %.1fx |%s%s\n", name, sc.uavs.size(),
-                s.tokens(), paper, med, p90, paper / med, torch_cols.c_str(),
-                sink == 12345.f ? " " : "");
+    std::printf("| %s | %zu | %d | %.2f | %.3f | %.3f | %.3f | %.3f | %.1fx |%s%s\n", name,
+                sc.uavs.size(), s.tokens(), paper, med1, p90_1, med, p90, paper / med,
+                torch_cols.c_str(), sink == 12345.f ? " " : "");
   }
   return 0;
 }

@@ -17,6 +17,7 @@ add_library(hetuav_core
   src/codebook.cpp
   src/observation.cpp
   src/actor.cpp
+  src/worker_pool.cpp
   src/s2dc.cpp
   src/zf.cpp
   src/direct.cpp
@@ -29,7 +30,7 @@ add_library(hetuav::core ALIAS hetuav_core)
 target_include_directories(hetuav_core PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:include>)
-target_link_libraries(hetuav_core PUBLIC Eigen3::Eigen PRIVATE PkgConfig::IPOPT hetuav_warnings)
+target_link_libraries(hetuav_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE PkgConfig::IPOPT hetuav_warnings)
 set_target_properties(hetuav_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # Eigen's ABI depends on its alignment settings, which follow -march (16 bytes with SSE, 32 with
 # AVX): code built with different flags that shares Eigen objects would free memory with the

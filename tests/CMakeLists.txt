@@ -65,10 +65,12 @@ set_tests_properties(container.build_and_run PROPERTIES SKIP_RETURN_CODE 77 TIME
 # Inference allocates nothing after warm-up (EIGEN_RUNTIME_NO_MALLOC on its own build of the
 # actor and the observation encoder, assertions on).
 add_executable(nomalloc_tests nomalloc/test_no_malloc.cpp ${PROJECT_SOURCE_DIR}/core/src/actor.cpp
-  ${PROJECT_SOURCE_DIR}/core/src/observation.cpp)
+  ${PROJECT_SOURCE_DIR}/core/src/observation.cpp ${PROJECT_SOURCE_DIR}/core/src/worker_pool.cpp
+  ${PROJECT_SOURCE_DIR}/core/src/random.cpp)
 target_include_directories(nomalloc_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/include)
 target_compile_definitions(nomalloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC
   EIGEN_MAX_ALIGN_BYTES=32 EIGEN_MAX_STATIC_ALIGN_BYTES=32)
 target_compile_options(nomalloc_tests PRIVATE -UNDEBUG)
-target_link_libraries(nomalloc_tests PRIVATE Eigen3::Eigen GTest::gtest_main hetuav_warnings)
+target_link_libraries(nomalloc_tests PRIVATE Eigen3::Eigen Threads::Threads GTest::gtest_main
+  hetuav_warnings)
 gtest_discover_tests(nomalloc_tests DISCOVERY_TIMEOUT 60)

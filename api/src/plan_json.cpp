@@ -2,13 +2,12 @@
 
 #include <algorithm>
 #include <chrono>
-#include <iterator>
-#include <map>
 #include <utility>
 
 #include "hetuav/actions.hpp"
 #include "hetuav/api/json_reader.hpp"
 #include "hetuav/random.hpp"
+#include "hetuav/worker_pool.hpp"
 
 namespace hetuav::api {
 namespace {
@@ -33,24 +32,6 @@ std::vector<Vec2> read_nodes(const ObjectReader& r, std::string_view key, int ma
     out.push_back(read_xy(n.required("position_m"), n.at("position_m"), area, nullptr));
   }
   return out;
-}
-
-// Each thread keeps one inference engine (workspaces) per actor it has run, so a request
-// allocates nothing for the network after the thread's first call. The cache holds the weights
-// it was built for (a reloaded policy gets new engines; old weights are released when the cache
-// is cleared at its size bound).
-ActorNetwork& network_for(const std::shared_ptr<const ActorWeights>& w) {
-  thread_local std::map<const ActorWeights*,
-                        std::pair<std::shared_ptr<const ActorWeights>, ActorNetwork>>
-      cache;
-  auto it = cache.find(w.get());
-  if (it != cache.end()) return it->second.second;
-  // On a miss (a new or reloaded policy), drop the engines of weights no registry holds any
-  // more: the cache is bounded by the live actors. Engines of live weights are never dropped,
-  // so pointers handed out earlier in the same request stay valid.
-  for (auto e = cache.begin(); e != cache.end();)
-    e = e->second.first.use_count() == 1 ? cache.erase(e) : std::next(e);
-  return cache.emplace(w.get(), std::make_pair(w, ActorNetwork(w))).first->second.second;
 }
 
 }  // namespace
@@ -101,7 +82,7 @@ PlanRequest parse_plan_request(const json& j, const RequestLimits& L) {
   return req;
 }
 
-json plan(const PolicyRegistry& registry, const PlanRequest& req) {
+json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* pool) {
   const Policy* p = registry.find(req.policy);
   if (!p)
     throw ApiError(ErrorCode::kUnknownPolicy, "/policy", "no policy named '" + req.policy + "'");
@@ -115,17 +96,17 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req) {
     }
   }
   const auto t0 = std::chrono::steady_clock::now();
-  std::vector<ActorNetwork*> nets;
-  for (const auto& w : p->agents) nets.push_back(&network_for(w));
+  std::vector<std::shared_ptr<const ActorWeights>> actors;
+  actors.reserve(static_cast<std::size_t>(K));
+  for (int k = 0; k < K; ++k)
+    actors.push_back(p->agents[static_cast<std::size_t>(agent[static_cast<std::size_t>(k)])]);
+  // Per-thread probabilities whose entries keep their storage: no allocation for the networks
+  // once warm.
+  thread_local std::vector<VecF> swarm_probs;
+  swarm_probabilities(req.state, actors, swarm_probs, pool);
   json actions = json::array();
-  // Per-thread buffers that only grow: no allocation for the network once warm.
-  thread_local TokenMatrix tok;
-  thread_local VecF logits, probs;
   for (int k = 0; k < K; ++k) {
-    const int n = encode_observation_into(req.state, k, tok);
-    nets[static_cast<std::size_t>(agent[static_cast<std::size_t>(k)])]->logits(tok.topRows(n),
-                                                                               logits);
-    softmax(logits, probs);
+    const VecF& probs = swarm_probs[static_cast<std::size_t>(k)];
     int a = 0;
     if (req.sample) {
       Rng rng = Rng::keyed({req.seed, static_cast<std::uint64_t>(k)});

@@ -22,6 +22,7 @@
 #include "hetuav/observation.hpp"
 #include "hetuav/sca_planner.hpp"
 #include "hetuav/simple_policies.hpp"
+#include "hetuav/worker_pool.hpp"
 
 #ifndef HETUAV_SCENARIOS_DIR
 #define HETUAV_SCENARIOS_DIR ""
@@ -148,6 +149,9 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
   }
   std::optional<api::PolicyRegistry> registry;
   if (!remote && !o.policies_dir.empty()) registry = api::PolicyRegistry::load_dir(o.policies_dir);
+  // --local spreads a plan's UAVs over two threads, as the service does by default.
+  std::optional<WorkerPool> inference_pool;
+  if (registry) inference_pool.emplace(2);
 
   MethodOptions mo;
   mo.deadline_ms = o.deadline_ms;
@@ -205,7 +209,7 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
             if (!r.ok()) throw std::runtime_error("/v1/plan failed: " + r.error().message());
             reply = std::move(r).value();
           } else {
-            reply = api::parse_plan_response(api::plan(*registry, pr));
+            reply = api::parse_plan_response(api::plan(*registry, pr, &*inference_pool));
           }
           plan_ms = ms_since(t0);
           for (const auto& a : reply.actions) actions.push_back(a.action);

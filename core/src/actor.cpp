@@ -1,7 +1,13 @@
 #include "hetuav/actor.hpp"
 
 #include <cmath>
+#include <iterator>
+#include <map>
 #include <stdexcept>
+#include <utility>
+
+#include "hetuav/random.hpp"
+#include "hetuav/worker_pool.hpp"
 
 namespace hetuav {
 
@@ -226,6 +232,52 @@ void softmax(const VecF& logits, VecF& probs) {
   const float m = logits.maxCoeff();
   probs = (logits.array() - m).exp().matrix();
   probs /= probs.sum();
+}
+
+std::shared_ptr<const ActorWeights> random_actor(const ActorConfig& config, std::uint64_t seed) {
+  ActorWeights w;
+  w.config = config;
+  allocate_actor(w);
+  Rng rng(seed);
+  for (const auto& spec : actor_tensor_specs(w.config)) {
+    float* p = actor_tensor_data(w, spec.name);
+    std::size_t n = 1;
+    for (int d : spec.shape) n *= static_cast<std::size_t>(d);
+    const double fan = spec.shape.size() == 2 ? spec.shape[1] : 1.0;
+    for (std::size_t i = 0; i < n; ++i) p[i] = static_cast<float>(rng.normal() / std::sqrt(fan));
+  }
+  return std::make_shared<const ActorWeights>(std::move(w));
+}
+
+ActorNetwork& thread_engine(const std::shared_ptr<const ActorWeights>& weights) {
+  thread_local std::map<const ActorWeights*,
+                        std::pair<std::shared_ptr<const ActorWeights>, ActorNetwork>>
+      cache;
+  auto it = cache.find(weights.get());
+  if (it != cache.end()) return it->second.second;
+  for (auto e = cache.begin(); e != cache.end();)
+    e = e->second.first.use_count() == 1 ? cache.erase(e) : std::next(e);
+  return cache.emplace(weights.get(), std::make_pair(weights, ActorNetwork(weights)))
+      .first->second.second;
+}
+
+void swarm_probabilities(const SwarmState& state,
+                         const std::vector<std::shared_ptr<const ActorWeights>>& actors,
+                         std::vector<VecF>& probs, WorkerPool* pool) {
+  const int K = static_cast<int>(state.uav_positions.size());
+  if (static_cast<int>(actors.size()) != K)
+    throw std::invalid_argument("swarm_probabilities: one actor per UAV is required");
+  for (const auto& a : actors)
+    if (!a) throw std::invalid_argument("swarm_probabilities: null actor");
+  probs.resize(static_cast<std::size_t>(K));
+  run_maybe_parallel(pool, K, [&](int k) {
+    // Per-thread buffers that only grow: no allocation once warm.
+    thread_local TokenMatrix tok;
+    thread_local VecF logits;
+    const int n = encode_observation_into(state, k, tok);
+    thread_engine(actors[static_cast<std::size_t>(k)]).logits(tok.topRows(n), logits);
+    softmax(logits, probs[static_cast<std::size_t>(k)]);
+  });
 }
 
 }  // namespace hetuav

@@ -17,6 +17,8 @@ void ServerConfig::validate() const {
   require(port >= 0 && port <= 65535, "port must be in [0, 65535]");
   require(http_threads >= 2 && http_threads <= 4096, "http_threads must be in [2, 4096]");
   require(solver_workers >= 1 && solver_workers <= 256, "solver_workers must be in [1, 256]");
+  require(inference_threads >= 1 && inference_threads <= 64,
+          "inference_threads must be in [1, 64]");
   require(solver_queue >= 0 && solver_queue <= 4096, "solver_queue must be in [0, 4096]");
   require(http_threads >= solver_workers + solver_queue + 2,
           "http_threads must be at least solver_workers + solver_queue + 2, so that health "
@@ -55,6 +57,8 @@ void add_server_options(CLI::App& app, ServerConfig& c) {
       "HTTP worker threads (bounds open connections)");
   opt("--solver-workers", c.solver_workers, "HETUAV_SOLVER_WORKERS",
       "Concurrent Ipopt-based solves (s2dc, direct)");
+  opt("--inference-threads", c.inference_threads, "HETUAV_INFERENCE_THREADS",
+      "Threads one /v1/plan spreads its UAVs over (1: serial)");
   opt("--solver-queue", c.solver_queue, "HETUAV_SOLVER_QUEUE",
       "Solves that may wait for a worker; more get 503 at once");
   opt("--max-queue-wait-ms", c.max_queue_wait_ms, "HETUAV_MAX_QUEUE_WAIT_MS",

@@ -23,6 +23,7 @@
 #include "hetuav/api/plan_json.hpp"
 #include "hetuav/api/precode_json.hpp"
 #include "hetuav/api/scenario_json.hpp"
+#include "hetuav/worker_pool.hpp"
 #include "metrics.hpp"
 
 // Last: <resolv.h>, which httplib pulls in, defines the macro _res that Eigen uses as a name.
@@ -173,6 +174,7 @@ struct Service::Impl {
   SolverGate gate;
   api::RequestLimits limits;
   std::shared_ptr<spdlog::logger> log;
+  std::unique_ptr<WorkerPool> inference_pool;
 
   mutable std::mutex state_mu;
   std::shared_ptr<const api::PolicyRegistry> registry;
@@ -190,6 +192,7 @@ struct Service::Impl {
     if (cfg.scenarios_dir.empty()) cfg.scenarios_dir = HETUAV_SCENARIOS_DIR;
     cfg.validate();
     limits.max_deadline_ms = cfg.max_deadline_ms;
+    inference_pool = std::make_unique<WorkerPool>(cfg.inference_threads);
     log = spdlog::get("hetuav");
     if (!log) log = spdlog::stderr_logger_mt("hetuav");
     log->set_level(spdlog::level::from_str(cfg.log_level));
@@ -334,7 +337,7 @@ struct Service::Impl {
   void plan(const httplib::Request& req, httplib::Response& res) {
     const api::PlanRequest pr = api::parse_plan_request(api::parse_json(req.body), limits);
     const auto reg = policies();
-    json out = api::plan(*reg, pr);
+    json out = api::plan(*reg, pr, inference_pool.get());
     metrics.inference(out.value("inference_ms", 0.0) / 1e3);
     send_json(res, 200, out);
   }

@@ -1,15 +1,44 @@
 // Inference allocates nothing after warm-up: this executable compiles the actor and the
 // observation encoder itself with EIGEN_RUNTIME_NO_MALLOC (and assertions on), so any Eigen
-// heap allocation while malloc is forbidden aborts the test.
+// heap allocation while malloc is forbidden aborts the test. It also replaces the global
+// operator new with a counting one, for what Eigen's check does not see (the worker pool and
+// the standard containers).
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <cstdlib>
 #include <memory>
+#include <new>
 #include <random>
 
 #include "hetuav/actor.hpp"
 #include "hetuav/observation.hpp"
+#include "hetuav/worker_pool.hpp"
 
 namespace {
+std::atomic<bool> g_counting{false};
+std::atomic<long> g_news{0};
+}  // namespace
+
+void* operator new(std::size_t n) {
+  if (g_counting.load(std::memory_order_relaxed)) g_news++;
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace {
+
+// Counts operator new calls (any thread) while alive.
+struct CountNews {
+  CountNews() {
+    g_news = 0;
+    g_counting = true;
+  }
+  ~CountNews() { g_counting = false; }
+  long count() const { return g_news.load(); }
+};
 
 using namespace hetuav;
 
@@ -60,6 +89,49 @@ TEST(NoMalloc, InferenceAfterWarmUpAllocatesNothing) {
   }
   Eigen::internal::set_is_malloc_allowed(true);
   EXPECT_NEAR(probs.sum(), 1.0f, 1e-5f);
+}
+
+TEST(NoMalloc, SwarmProbabilitiesAfterWarmUpAllocatesNothing) {
+  const std::vector<std::shared_ptr<const ActorWeights>> actors = {
+      random_weights(1), random_weights(2), random_weights(1), random_weights(3)};
+  const SwarmState big = swarm(4, 100, 5), small = swarm(4, 20, 2);
+  std::vector<VecF> probs;
+  swarm_probabilities(big, actors, probs);
+  long news = 0;
+  {
+    CountNews count;
+    Eigen::internal::set_is_malloc_allowed(false);
+    for (const SwarmState* s : {&small, &big, &small}) swarm_probabilities(*s, actors, probs);
+    Eigen::internal::set_is_malloc_allowed(true);
+    news = count.count();
+  }
+  EXPECT_EQ(news, 0);
+  EXPECT_NEAR(probs[3].sum(), 1.0f, 1e-5f);
+}
+
+TEST(NoMalloc, WorkerPoolRunAllocatesNothing) {
+  WorkerPool pool(2);
+  std::atomic<int> sum{0};
+  auto f = [&](int i) { sum += i; };
+  pool.run(64, f);  // warm-up: the helper thread is started and has run once
+  long news = 0;
+  {
+    CountNews count;
+    for (int rep = 0; rep < 100; ++rep) pool.run(64, f);
+    news = count.count();
+  }
+  EXPECT_EQ(news, 0);
+  EXPECT_EQ(sum.load(), 101 * 2016);
+}
+
+TEST(NoMalloc, TheCountingOperatorNewSeesAnAllocation) {
+  long news = 0;
+  {
+    CountNews count;
+    auto p = std::make_unique<std::vector<int>>(100);
+    news = count.count();
+  }
+  EXPECT_GE(news, 2);
 }
 
 TEST(NoMalloc, TheCheckItselfCatchesAnAllocation) {

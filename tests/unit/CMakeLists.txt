@@ -14,6 +14,7 @@ add_executable(unit_tests
   test_policy.cpp
   test_expert.cpp
   test_sca.cpp
+  test_worker_pool.cpp
 )
 target_link_libraries(unit_tests PRIVATE hetuav_cli hetuav::api hetuav::core GTest::gtest_main
   hetuav_warnings)

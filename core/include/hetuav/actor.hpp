@@ -66,6 +66,9 @@ std::vector<TensorSpec> actor_tensor_specs(const ActorConfig& c);
 float* actor_tensor_data(ActorWeights& w, const std::string& name);
 /// Allocates every tensor of `w` at the config's shapes (zeros).
 void allocate_actor(ActorWeights& w);
+/// An actor with random weights (normal / sqrt(fan-in) per matrix, normal biases) from `seed`:
+/// for tests and benchmarks, where only the architecture matters.
+std::shared_ptr<const ActorWeights> random_actor(const ActorConfig& config, std::uint64_t seed);
 
 /// Runs one actor. Workspaces grow to the largest token count seen and are then reused, so
 /// inference does not allocate after warm-up.
@@ -88,5 +91,25 @@ class ActorNetwork {
 
 /// Softmax of logits (numerically stable).
 void softmax(const VecF& logits, VecF& probs);
+
+/// The calling thread's inference engine for `weights`: each thread keeps one engine
+/// (workspaces) per actor it has run, so inference allocates nothing after a thread's first call
+/// with those weights. The cache holds the weights it was built for; on a miss it drops the
+/// engines of weights nobody else holds any more (a reloaded policy's old actors), so it is
+/// bounded by the live actors, and references handed out earlier stay valid while their weights
+/// are held.
+ActorNetwork& thread_engine(const std::shared_ptr<const ActorWeights>& weights);
+
+class WorkerPool;
+
+/// One swarm decision: UAV k (0 <= k < K = state's UAV count) runs actor `actors[k]` on its own
+/// observation (encode_observation_into) and gets its action probabilities in probs[k]
+/// (resized to K; each entry keeps its storage between calls). The UAVs are spread over `pool`
+/// when given (each thread uses its own engine and token buffer), else run in the caller; the
+/// answer does not depend on which thread ran a UAV. Throws std::invalid_argument if
+/// actors.size() != K or an actor is null.
+void swarm_probabilities(const SwarmState& state,
+                         const std::vector<std::shared_ptr<const ActorWeights>>& actors,
+                         std::vector<VecF>& probs, WorkerPool* pool = nullptr);
 
 }  // namespace hetuav

@@ -8,6 +8,10 @@
 #include "hetuav/api/precode_json.hpp"
 #include "hetuav/observation.hpp"
 
+namespace hetuav {
+class WorkerPool;
+}
+
 namespace hetuav::api {
 
 struct PlanRequest {
@@ -21,9 +25,11 @@ struct PlanRequest {
 /// Parses and validates a /v1/plan request (ApiError with the JSON pointer on failure).
 PlanRequest parse_plan_request(const nlohmann::json& j, const RequestLimits& limits = {});
 
-/// Runs every UAV's actor (one call for the swarm) and returns the /v1/plan response.
+/// Runs every UAV's actor (one call for the swarm, spread over `pool` when given; see
+/// swarm_probabilities) and returns the /v1/plan response.
 /// Throws ApiError(kUnknownPolicy) or ApiError(kInvalidValue) for a UAV-count mismatch.
-nlohmann::json plan(const PolicyRegistry& registry, const PlanRequest& request);
+nlohmann::json plan(const PolicyRegistry& registry, const PlanRequest& request,
+                    WorkerPool* pool = nullptr);
 
 /// GET /v1/policies: every loaded policy's manifest (name, version, sha256, architecture, action
 /// encoding, observation layout, agents and uav_agent, scenario, recipe; no test vectors).

@@ -26,6 +26,9 @@ struct ServerConfig {
   /// adapter serialises the Ipopt calls, so more than 1 overlaps only the non-Ipopt work. Scale
   /// with processes (replicas behind a proxy) instead.
   int solver_workers = 1;
+  /// Threads one /v1/plan spreads its UAVs over (the request's own thread included; 1: serial).
+  /// One request at a time uses the helpers; concurrent plans run on their own threads.
+  int inference_threads = 2;
   /// Solves allowed to wait for a worker; beyond that a request gets 503 at once.
   int solver_queue = 4;
   /// Longest wait for a worker (also at most half of the request's deadline), then 503.
