@@ -516,11 +516,29 @@ components:
             additionalProperties: false
             properties:
               uav: {type: integer, minimum: 0}
-              action: {type: integer, minimum: 0, description: speed_level * 5 + direction}
+              action: {type: integer, minimum: 0, description: 'the movement: speed_level * 5 + direction'}
               speed_mps: {type: number, minimum: 0}
               direction: {type: string, enum: ['+y', '-y', '-x', '+x', still]}
               next_position_m: {$ref: '#/components/schemas/Position'}
-              probabilities: {type: array, items: {type: number, minimum: 0, maximum: 1}}
+              probabilities:
+                type: array
+                items: {type: number, minimum: 0, maximum: 1}
+                description: >-
+                  The actor's distribution over its head's actions, indexed as the policy's
+                  action_encoding.index says: the movement, or for a coupled policy
+                  movement * 6 + codebook_entry.
+              precoding:
+                type: object
+                description: >-
+                  Only for coupled policies (action_encoding.precoding_codebook, the ISAC and
+                  MASAC baselines): the UAV's precoding choice from the codebook of
+                  hetuav/codebook.hpp (matched filter or null-steering x common share 0, 0.3,
+                  0.6), to be used instead of /v1/precode.
+                required: [codebook_entry, name]
+                additionalProperties: false
+                properties:
+                  codebook_entry: {type: integer, minimum: 0, maximum: 5}
+                  name: {type: string, enum: [mrt/0.0, mrt/0.3, mrt/0.6, zf/0.0, zf/0.3, zf/0.6]}
     Policy:
       type: object
       required: [name, version, sha256, architecture, action_encoding, observation, agents,
@@ -547,6 +565,10 @@ components:
             speed_levels_mps: {type: array, items: {type: number}}
             directions: {type: array, items: {type: string}}
             index: {type: string}
+            precoding_codebook:
+              type: array
+              items: {type: string}
+              description: coupled policies only (see PlanResponse precoding)
         observation: {type: object}
         agents: {type: integer, minimum: 1}
         uav_agent: {type: array, items: {type: integer, minimum: 0}, description: agent driving UAV k}

@@ -163,6 +163,10 @@ PlanReply parse_plan_response(const json& body) {
       pa.next_position_m.push_back(read_number(x, a.at("next_position_m")));
     for (const auto& x : read_array(a.required("probabilities"), a.at("probabilities")))
       pa.probabilities.push_back(read_number(x, a.at("probabilities")));
+    if (const json* pc = a.optional("precoding")) {
+      ObjectReader c(*pc, a.at("precoding"));
+      pa.codebook_entry = static_cast<int>(c.integer("codebook_entry", 0, 1 << 30));
+    }
     out.actions.push_back(std::move(pa));
   }
   return out;

@@ -6,6 +6,7 @@
 
 #include "hetuav/actions.hpp"
 #include "hetuav/api/json_reader.hpp"
+#include "hetuav/codebook.hpp"
 #include "hetuav/random.hpp"
 #include "hetuav/worker_pool.hpp"
 
@@ -122,8 +123,11 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* po
     } else {
       probs.maxCoeff(&a);
     }
-    const int level = a / kDirections;
-    const auto dir = static_cast<Direction>(a % kDirections);
+    // Coupled policies: a = movement * codebook + entry.
+    const int per_move = std::max(p->codebook, 1);
+    const int move = a / per_move;
+    const int level = move / kDirections;
+    const auto dir = static_cast<Direction>(move % kDirections);
     const double speed =
         dir == Direction::kStill ? 0.0 : p->speed_levels_mps[static_cast<std::size_t>(level)];
     const Vec2 pos = req.state.uav_positions[static_cast<std::size_t>(k)];
@@ -131,11 +135,14 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* po
     const double D = req.state.area_m;
     json ja;
     ja["uav"] = k;
-    ja["action"] = a;
+    ja["action"] = move;
     ja["speed_mps"] = speed;
     ja["direction"] = std::string(direction_name(dir));
     ja["next_position_m"] = {std::clamp(t.x(), 0.0, D), std::clamp(t.y(), 0.0, D), req.altitude_m};
     ja["probabilities"] = std::vector<float>(probs.data(), probs.data() + probs.size());
+    if (p->codebook)
+      ja["precoding"] = {{"codebook_entry", a % per_move},
+                         {"name", codebook_entry_name(a % per_move)}};
     actions.push_back(std::move(ja));
   }
   const double ms =

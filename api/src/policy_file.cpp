@@ -1,9 +1,12 @@
 #include "hetuav/api/policy_file.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <cstring>
 #include <fstream>
 #include <sstream>
+
+#include "hetuav/codebook.hpp"
 
 namespace hetuav::api {
 namespace {
@@ -104,12 +107,28 @@ Policy load_policy_unchecked(const std::filesystem::path& manifest_path) {
   } catch (const std::invalid_argument& e) {
     throw PolicyError(where + ": architecture: " + e.what());
   }
-  p.speed_levels_mps = get<std::vector<double>>(get<json>(m, "action_encoding", where),
-                                                "speed_levels_mps", where + " action_encoding");
-  if (static_cast<int>(p.speed_levels_mps.size()) * 5 != p.config.actions)
+  const json enc = get<json>(m, "action_encoding", where);
+  p.speed_levels_mps =
+      get<std::vector<double>>(enc, "speed_levels_mps", where + " action_encoding");
+  if (enc.contains("precoding_codebook")) {
+    const auto names =
+        get<std::vector<std::string>>(enc, "precoding_codebook", where + " action_encoding");
+    if (static_cast<int>(names.size()) != kCodebookSize)
+      throw PolicyError(where + ": action_encoding.precoding_codebook must have the " +
+                        std::to_string(kCodebookSize) + " entries of the service's codebook");
+    for (int e = 0; e < kCodebookSize; ++e)
+      if (names[static_cast<std::size_t>(e)] != codebook_entry_name(e))
+        throw PolicyError(where + ": action_encoding.precoding_codebook[" + std::to_string(e) +
+                          "] is '" + names[static_cast<std::size_t>(e)] + "', the service's is '" +
+                          codebook_entry_name(e) + "'");
+    p.codebook = kCodebookSize;
+  }
+  const int per_move = std::max(p.codebook, 1);
+  if (static_cast<int>(p.speed_levels_mps.size()) * 5 * per_move != p.config.actions)
     throw PolicyError(where + ": action_encoding has " + std::to_string(p.speed_levels_mps.size()) +
-                      " speed levels x 5 directions, " + "but the head has " +
-                      std::to_string(p.config.actions) + " actions");
+                      " speed levels x 5 directions" +
+                      (p.codebook ? " x " + std::to_string(p.codebook) + " codebook entries" : "") +
+                      ", but the head has " + std::to_string(p.config.actions) + " actions");
   const int n_agents = get<int>(m, "agents", where);
   if (n_agents < 1 || n_agents > 64) throw PolicyError(where + ": agents must be in 1..64");
   p.uav_agent = get<std::vector<int>>(m, "uav_agent", where);
@@ -288,6 +307,18 @@ std::filesystem::path write_policy(const std::filesystem::path& dir, const Polic
     vectors.push_back({{"agent", v.agent}, {"tokens", std::move(rows)}, {"logits", v.logits}});
   }
   json mlp = c.mlp;
+  json encoding = {{"speed_levels_mps", p.speed_levels_mps},
+                   {"directions", {"+y", "-y", "-x", "+x", "still"}},
+                   {"index", "speed_level * 5 + direction"}};
+  if (p.codebook) {
+    if (p.codebook != kCodebookSize)
+      throw PolicyError("export: codebook must be 0 or " + std::to_string(kCodebookSize));
+    json names = json::array();
+    for (int e = 0; e < kCodebookSize; ++e) names.push_back(codebook_entry_name(e));
+    encoding["precoding_codebook"] = std::move(names);
+    encoding["index"] =
+        "(speed_level * 5 + direction) * " + std::to_string(kCodebookSize) + " + codebook_entry";
+  }
   const json manifest = {
       {"name", p.name},
       {"version", p.version},
@@ -303,10 +334,7 @@ std::filesystem::path write_policy(const std::filesystem::path& dir, const Polic
         {"norm", "post"},
         {"layer_norm_eps", 1e-5},
         {"activation", "relu"}}},
-      {"action_encoding",
-       {{"speed_levels_mps", p.speed_levels_mps},
-        {"directions", {"+y", "-y", "-x", "+x", "still"}},
-        {"index", "speed_level * 5 + direction"}}},
+      {"action_encoding", std::move(encoding)},
       {"observation", {{"features", c.features}, {"layout", "hetuav-tokens-v1"}}},
       {"agents", static_cast<int>(p.agents.size())},
       {"uav_agent", p.uav_agent},

@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -17,6 +18,7 @@
 #include "hetuav/api/scenario_json.hpp"
 #include "hetuav/baselines.hpp"
 #include "hetuav/client/client.hpp"
+#include "hetuav/codebook.hpp"
 #include "hetuav/environment.hpp"
 #include "hetuav/expert.hpp"
 #include "hetuav/observation.hpp"
@@ -57,6 +59,34 @@ class TimedPrecoder final : public Precoder {
   std::shared_ptr<Precoder> inner_;
 };
 
+// Coupled policies (the ISAC/MASAC baselines) choose each UAV's precoding with its movement:
+// while choices are set the environment precodes with the codebook (closed form, in-process)
+// instead of the configured precoder.
+class ChoicePrecoder final : public Precoder {
+ public:
+  explicit ChoicePrecoder(std::shared_ptr<Precoder> inner) : inner_(std::move(inner)) {}
+  std::string_view name() const override { return coupled_ ? codebook_.name() : inner_->name(); }
+  void set_choices(std::vector<int> entries) {
+    coupled_ = !entries.empty();
+    if (coupled_) codebook_.set_choices(std::move(entries));
+  }
+  PrecodeReport precode(const PrecodingProblem& p, const Precoders* warm) override {
+    return coupled_ ? codebook_.precode(p, warm) : inner_->precode(p, warm);
+  }
+
+ private:
+  std::shared_ptr<Precoder> inner_;
+  CodebookPrecoder codebook_;
+  bool coupled_ = false;
+};
+
+// "policy" -> --policy; "policy:NAME" -> NAME; otherwise empty.
+std::string policy_of(const std::string& method, const std::string& default_policy) {
+  if (method == "policy") return default_policy;
+  if (method.rfind("policy:", 0) == 0) return method.substr(7);
+  return "";
+}
+
 }  // namespace
 
 void SimOptions::validate() const {
@@ -67,10 +97,13 @@ void SimOptions::validate() const {
   require(!seeds.empty(), "--seeds is empty");
   require(!methods.empty(), "--methods is empty");
   for (const auto& m : methods) {
-    require(m == "policy" || m == "expert" || m == "sca" || m == "hover" || m == "random",
-            "unknown method '" + m + "' (available: policy, expert, sca, hover, random)");
-    if (m == "policy") {
-      require(!policy.empty(), "the policy method needs --policy NAME");
+    const bool is_policy = m == "policy" || m.rfind("policy:", 0) == 0;
+    require(
+        is_policy || m == "expert" || m == "sca" || m == "hover" || m == "random",
+        "unknown method '" + m + "' (available: policy, policy:NAME, expert, sca, hover, random)");
+    if (is_policy) {
+      require(!policy_of(m, policy).empty(),
+              "the policy method needs --policy NAME (or use policy:NAME)");
       require(!server.empty() || !policies_dir.empty(),
               "the policy method with --local needs --policies DIR");
     }
@@ -166,12 +199,15 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
           remote
               ? std::shared_ptr<Precoder>(std::make_shared<RemotePrecoder>(client, o.precoder, mo))
               : std::shared_ptr<Precoder>(make_precoder(o.precoder, mo));
-      auto timed = std::make_shared<TimedPrecoder>(inner);
+      auto choice = std::make_shared<ChoicePrecoder>(inner);
+      auto timed = std::make_shared<TimedPrecoder>(choice);
       Environment env(sc, timed);
       env.reset(seed);
       const std::uint64_t retries0 = client ? client->stats().retries : 0;
+      std::string file_stem = method;
+      std::replace(file_stem.begin(), file_stem.end(), ':', '-');
       const fs::path rows_path =
-          fs::path(o.out_dir) / (method + "-seed" + std::to_string(seed) + ".jsonl");
+          fs::path(o.out_dir) / (file_stem + "-seed" + std::to_string(seed) + ".jsonl");
       std::ofstream rows(rows_path);
       if (!rows) throw std::runtime_error("cannot write " + rows_path.string());
       RunSummary s;
@@ -181,7 +217,7 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
       double plan_ms_total = 0.0, precode_ms_total = 0.0;
       // The policy's view of the swarm: only the UAV positions change from slot to slot.
       api::PlanRequest pr;
-      pr.policy = o.policy;
+      pr.policy = policy_of(method, o.policy);
       pr.state = swarm_state(sc, env.state().uav_positions);
       pr.altitude_m = sc.params.altitude_m;
       while (!env.done()) {
@@ -212,7 +248,14 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
             reply = api::parse_plan_response(api::plan(*registry, pr, &*inference_pool));
           }
           plan_ms = ms_since(t0);
-          for (const auto& a : reply.actions) actions.push_back(a.action);
+          std::vector<int> entries;
+          for (const auto& a : reply.actions) {
+            actions.push_back(a.action);
+            if (a.codebook_entry >= 0) entries.push_back(a.codebook_entry);
+          }
+          if (!entries.empty() && entries.size() != reply.actions.size())
+            throw std::runtime_error("/v1/plan: precoding given for some UAVs only");
+          choice->set_choices(std::move(entries));
         }
         StepResult r;
         try {
@@ -238,6 +281,7 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
                     {"reward", reward},
                     {"collisions", json::array()},
                     {"out_of_area", json::array()},
+                    {"precoder", std::string(choice->name())},
                     {"precode_status", std::string(to_string(r.precode.status))},
                     {"precode_ms", timed->last_ms},
                     {"solver_ms", r.precode.solve_ms},

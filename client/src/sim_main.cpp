@@ -11,8 +11,9 @@ int main(int argc, char** argv) {
   app.add_option("--scenarios-dir", o.scenarios_dir, "Directory of named scenarios");
   app.add_option("--seeds", o.seeds, "Channel/motion seeds, e.g. 30,40,50,60")->delimiter(',');
   app.add_option("--methods", o.methods,
-                 "policy, expert, sca (SCA trajectory; with the s2dc precoder: SCA-S2DC), hover, "
-                 "random (comma separated)")
+                 "policy (--policy), policy:NAME, expert, sca (SCA trajectory; with the s2dc "
+                 "precoder: SCA-S2DC), hover, random (comma separated). A coupled policy (ISAC / "
+                 "MASAC: movement x precoding codebook) precodes with its own choices")
       ->delimiter(',');
   app.add_option("--policy", o.policy, "Policy name for the policy method");
   app.add_option("--policies", o.policies_dir, "Policy directory (--local policy method)");

@@ -3,12 +3,16 @@
 by an independent NumPy implementation of the actor (post-norm Transformer encoder, LibTorch
 semantics). Used by the tests to check the Eigen engine and the loader; not a trained policy.
 
-    make_policy.py OUT_DIR NAME [--seed S] [--agents A] [--uavs K]
+    make_policy.py OUT_DIR NAME [--seed S] [--agents A] [--uavs K] [--codebook]
+
+--codebook: a coupled policy (the ISAC/MASAC baselines): 25 movements x the 6 precoding
+codebook entries of core's hetuav/codebook.hpp = 150 actions, index movement * 6 + entry.
 """
 import argparse, hashlib, json, os, struct
 import numpy as np
 
 F, D, H, L, FF, MLP, A = 8, 64, 4, 3, 256, [256, 256, 128], 25
+CODEBOOK = ["mrt/0.0", "mrt/0.3", "mrt/0.6", "zf/0.0", "zf/0.3", "zf/0.6"]
 
 
 def specs():
@@ -89,7 +93,11 @@ def main():
     ap.add_argument("--agents", type=int, default=4)
     ap.add_argument("--uavs", type=int, default=4)
     ap.add_argument("--vectors", type=int, default=3)
+    ap.add_argument("--codebook", action="store_true")
     a = ap.parse_args()
+    global A
+    if a.codebook:
+        A = 25 * len(CODEBOOK)
     rng = np.random.default_rng(a.seed)
     tensors, vectors = {}, []
     for ag in range(a.agents):
@@ -126,6 +134,9 @@ def main():
         "scenario": "paper-4uav", "recipe": {"kind": "random-weights-test", "seed": a.seed},
         "test_vectors": vectors,
     }
+    if a.codebook:
+        manifest["action_encoding"]["precoding_codebook"] = CODEBOOK
+        manifest["action_encoding"]["index"] = "(speed_level * 5 + direction) * 6 + codebook_entry"
     with open(os.path.join(a.out, a.name + ".json"), "w") as f:
         json.dump(manifest, f)
 

@@ -20,13 +20,15 @@ std::atomic<bool> g_counting{false};
 std::atomic<long> g_news{0};
 }  // namespace
 
-void* operator new(std::size_t n) {
+// Not inlined: GCC's -Wmismatched-new-delete would otherwise see free() of a pointer from
+// operator new at the call sites (this pair is matched: malloc and free underneath).
+__attribute__((noinline)) void* operator new(std::size_t n) {
   if (g_counting.load(std::memory_order_relaxed)) g_news++;
   if (void* p = std::malloc(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+__attribute__((noinline)) void operator delete(void* p) noexcept { std::free(p); }
+__attribute__((noinline)) void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 
 namespace {
 

@@ -16,6 +16,8 @@
 
 #include "hetuav/api/policy_file.hpp"
 #include "hetuav/api/scenario_json.hpp"
+#include "hetuav/client/sim.hpp"
+#include "hetuav/codebook.hpp"
 #include "hetuav/expert.hpp"
 #include "hetuav/train/config.hpp"
 #include "hetuav/train/llm_expert.hpp"
@@ -584,7 +586,8 @@ TEST(Pipeline, LlmCollectDistillAdaptResumeExport) {
   EXPECT_EQ(shared.capacity(), 4 * 200);
 
   // Coupled ISAC: the agents pick movement x codebook entry (150 actions), no S2DC; its greedy
-  // evaluation writes the harness's summary; it is not exportable as a movement policy.
+  // evaluation writes the harness's summary; exported, it is a coupled policy that hetuav-sim
+  // serves (its precoding choices from /v1/plan's answer) with the same episode.
   adapt(c, "isac-coupled", log);
   eval_coupled(c, "isac-coupled", {30}, log);
   std::ifstream sj(out / "eval" / "isac-coupled" / "summary.json");
@@ -592,10 +595,28 @@ TEST(Pipeline, LlmCollectDistillAdaptResumeExport) {
   ASSERT_EQ(js.at("runs").size(), 1u);
   EXPECT_EQ(js["runs"][0]["method"], "isac-coupled");
   EXPECT_EQ(js["runs"][0]["slots"], 40);
-  try {
-    export_policy(c, out / "isac-coupled" / "checkpoint.pt", "coupled", log);
-    ADD_FAILURE() << "a coupled checkpoint was exported";
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("coupled checkpoint"), std::string::npos) << e.what();
-  }
+  const auto coupled = export_policy(c, out / "isac-coupled" / "checkpoint.pt", "coupled", log);
+  const api::Policy cp = api::load_policy(coupled);
+  EXPECT_EQ(cp.codebook, kCodebookSize);
+  EXPECT_EQ(cp.config.actions, 25 * kCodebookSize);
+  client::SimOptions so;
+  so.scenario = "paper-4uav";
+  so.scenarios_dir = HETUAV_SCENARIOS_DIR;
+  so.seeds = {30};
+  so.methods = {"policy:coupled"};
+  so.policies_dir = (out / "policies").string();
+  so.out_dir = (out / "sim-coupled").string();
+  so.progress = false;
+  std::ostringstream sim_log;
+  const auto runs = client::run_sim(so, sim_log);
+  ASSERT_EQ(runs.size(), 1u);
+  // The same greedy episode: LibTorch's argmax in the trainer, the Eigen engine's in the service.
+  constexpr double kSameEpisode = 1e-9;
+  EXPECT_NEAR(runs[0].cumulative_secrecy_bps_hz,
+              js["runs"][0]["cumulative_secrecy_bps_hz"].get<double>(), kSameEpisode);
+  EXPECT_NEAR(runs[0].energy_j, js["runs"][0]["energy_j"].get<double>(), kSameEpisode * 1e3);
+  std::ifstream sim_rows(out / "sim-coupled" / "policy-coupled-seed30.jsonl");
+  std::string first;
+  ASSERT_TRUE(std::getline(sim_rows, first));
+  EXPECT_EQ(json::parse(first).at("precoder"), "codebook");
 }

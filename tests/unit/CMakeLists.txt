@@ -28,6 +28,10 @@ target_compile_definitions(unit_tests PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_SCE
 add_test(NAME policy.generate_test_policy
   COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/py/make_policy.py
           ${HETUAV_TEST_POLICY_DIR} testpol --seed 5 --agents 4 --uavs 4)
-set_tests_properties(policy.generate_test_policy PROPERTIES FIXTURES_SETUP test_policy)
+add_test(NAME policy.generate_coupled_test_policy
+  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/py/make_policy.py
+          ${HETUAV_TEST_POLICY_DIR}-coupled cbpol --seed 6 --agents 2 --uavs 4 --codebook)
+set_tests_properties(policy.generate_test_policy policy.generate_coupled_test_policy
+  PROPERTIES FIXTURES_SETUP test_policy)
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60
   PROPERTIES FIXTURES_REQUIRED test_policy)

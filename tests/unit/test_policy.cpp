@@ -2,12 +2,15 @@
 // test vectors by scripts/py/make_policy.py), the policy loader's refusals, and /v1/plan.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
+#include "hetuav/api/client_json.hpp"
 #include "hetuav/api/plan_json.hpp"
 #include "hetuav/api/policy_file.hpp"
+#include "hetuav/codebook.hpp"
 
 namespace {
 
@@ -16,6 +19,9 @@ using nlohmann::json;
 
 const fs::path kDir = fs::path(HETUAV_TEST_POLICY_DIR);
 const fs::path kManifest = kDir / "testpol.json";
+// A coupled policy (movement x the 6-entry precoding codebook, 150 actions) from the same
+// NumPy reference.
+const fs::path kCoupledManifest = fs::path(HETUAV_TEST_POLICY_DIR "-coupled") / "cbpol.json";
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -79,15 +85,15 @@ TEST(PolicyFile, Sha256MatchesKnownAnswers) {
 
 // Writes a corrupted copy (weights bytes and/or manifest edited) and returns the loader's error.
 std::string refusal(const std::function<void(std::string& weights, json& manifest)>& corrupt,
-                    bool fix_sha = true) {
+                    bool fix_sha = true, const fs::path& manifest = kManifest) {
   // One directory per test: ctest runs the tests of this file as parallel processes.
   const fs::path dir =
       fs::temp_directory_path() /
       ("hetuav-policy-test-" +
        std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
   fs::create_directories(dir);
-  std::string w = slurp(kDir / "testpol.safetensors");
-  json m = json::parse(slurp(kManifest));
+  std::string w = slurp(fs::path(manifest).replace_extension(".safetensors"));
+  json m = json::parse(slurp(manifest));
   corrupt(w, m);
   if (fix_sha) m["sha256"] = hetuav::api::sha256_hex(w);
   spit(dir / "bad.safetensors", w);
@@ -157,6 +163,33 @@ TEST(PolicyFile, RefusesChecksumMismatch) {
   EXPECT_NE(msg.find("sha256 mismatch"), std::string::npos) << msg;
 }
 
+TEST(PolicyFile, LoadsACoupledPolicy) {
+  const auto p = hetuav::api::load_policy(kCoupledManifest);
+  EXPECT_EQ(p.codebook, hetuav::kCodebookSize);
+  EXPECT_EQ(p.config.actions, 25 * hetuav::kCodebookSize);
+  EXPECT_EQ(hetuav::api::load_policy(kManifest).codebook, 0);
+}
+
+TEST(PolicyFile, RefusesACodebookTheServiceDoesNotHave) {
+  const auto renamed = refusal(
+      [](std::string&, json& m) { m["action_encoding"]["precoding_codebook"][4] = "zf/0.5"; }, true,
+      kCoupledManifest);
+  EXPECT_NE(renamed.find("precoding_codebook[4] is 'zf/0.5', the service's is 'zf/0.3'"),
+            std::string::npos)
+      << renamed;
+  const auto short_list =
+      refusal([](std::string&, json& m) { m["action_encoding"]["precoding_codebook"].erase(5); },
+              true, kCoupledManifest);
+  EXPECT_NE(short_list.find("must have the 6 entries"), std::string::npos) << short_list;
+  // A movement policy's head (25 actions) with a codebook: the head does not match.
+  const auto head = refusal([](std::string&, json& m) {
+    m["action_encoding"]["precoding_codebook"] = {"mrt/0.0", "mrt/0.3", "mrt/0.6",
+                                                  "zf/0.0",  "zf/0.3",  "zf/0.6"};
+  });
+  EXPECT_NE(head.find("x 6 codebook entries, but the head has 25 actions"), std::string::npos)
+      << head;
+}
+
 json plan_request(const std::string& mode, int seed) {
   json j = {{"policy", "testpol"}, {"area_m", 400}, {"mode", mode}, {"seed", seed}};
   const double xs[4][2] = {{175, 175}, {225, 225}, {175, 225}, {225, 175}};
@@ -191,6 +224,30 @@ TEST(Plan, GreedyIsDeterministicSamplingRepeatsProbabilitiesSumToOne) {
     differ += run("sample", s)["actions"] != run("sample", s + 100)["actions"];
   EXPECT_GT(differ, 0);
   EXPECT_EQ(g1["policy_sha256"], reg.find("testpol")->sha256);
+}
+
+TEST(Plan, ACoupledPolicyAnswersEachUavsPrecodingChoice) {
+  const auto reg = hetuav::api::PolicyRegistry::load_dir(kCoupledManifest.parent_path());
+  json j = plan_request("greedy", 1);
+  j["policy"] = "cbpol";
+  const json out = hetuav::api::plan(reg, hetuav::api::parse_plan_request(j));
+  ASSERT_EQ(out["actions"].size(), 4u);
+  for (const auto& a : out["actions"]) {
+    const auto p = a["probabilities"].get<std::vector<double>>();
+    ASSERT_EQ(p.size(), 150u);
+    const int best = static_cast<int>(std::max_element(p.begin(), p.end()) - p.begin());
+    const int move = a["action"], entry = a["precoding"]["codebook_entry"];
+    EXPECT_EQ(move * 6 + entry, best);
+    EXPECT_LT(move, 25);
+    EXPECT_EQ(a["precoding"]["name"], hetuav::codebook_entry_name(entry));
+  }
+  // The client's parser keeps the choice; movement policies answer none.
+  const auto reply = hetuav::api::parse_plan_response(out);
+  EXPECT_EQ(reply.actions[2].codebook_entry, out["actions"][2]["precoding"]["codebook_entry"]);
+  const auto movement = hetuav::api::parse_plan_response(
+      hetuav::api::plan(hetuav::api::PolicyRegistry::load_dir(kDir),
+                        hetuav::api::parse_plan_request(plan_request("greedy", 1))));
+  EXPECT_EQ(movement.actions[0].codebook_entry, -1);
 }
 
 TEST(Plan, ErrorsCarryCodeAndPointer) {

@@ -58,6 +58,14 @@ class Progress {
 };
 
 /// One agent per UAV, saved and loaded as one archive.
+// The precoding codebook size stored in a checkpoint (0: movement actions only).
+int checkpoint_codebook(const fs::path& path) {
+  torch::serialize::InputArchive ar;
+  ar.load_from(path.string());
+  torch::Tensor cb;
+  return ar.try_read("codebook", cb) ? static_cast<int>(cb.item<std::int64_t>()) : 0;
+}
+
 struct Team {
   std::vector<std::unique_ptr<SacAgent>> agents;
   int codebook = 0;  ///< precoding codebook size of coupled runs (0: movement actions only)
@@ -102,12 +110,11 @@ struct Team {
     torch::Tensor n, cb;
     const std::int64_t stored_codebook = ar.try_read("codebook", cb) ? cb.item<std::int64_t>() : 0;
     if (stored_codebook != codebook)
-      throw std::runtime_error(
-          path.string() + (stored_codebook > 0
-                               ? ": a coupled checkpoint (movement x precoding codebook actions); "
-                                 "use it with a coupled run (eval-coupled), it cannot be exported "
-                                 "as a movement policy"
-                               : ": a movement-only checkpoint, not a coupled run's"));
+      throw std::runtime_error(path.string() +
+                               (stored_codebook > 0
+                                    ? ": a coupled checkpoint (movement x precoding codebook "
+                                      "actions), not a movement-only run's"
+                                    : ": a movement-only checkpoint, not a coupled run's"));
     ar.read("agents", n);
     if (n.item<std::int64_t>() != static_cast<std::int64_t>(agents.size()))
       throw std::runtime_error(path.string() + ": has " + std::to_string(n.item<std::int64_t>()) +
@@ -429,9 +436,13 @@ fs::path export_policy(const TrainConfig& c, const fs::path& checkpoint, const s
   set_threads(c);
   const Scenario sc = load_scenario(c);
   const int K = static_cast<int>(sc.uavs.size());
-  Team team(c.sac, K);
+  // A coupled checkpoint (isac-coupled, masac-coupled) exports as a coupled policy: its head
+  // covers movement x codebook, and /v1/plan answers each UAV's precoding choice too.
+  const int codebook = checkpoint_codebook(checkpoint);
+  Team team(codebook ? coupled_sac(c, sc) : c.sac, K, codebook);
   team.load(checkpoint, nullptr);
   api::PolicyExport p;
+  p.codebook = codebook;
   p.name = name;
   p.version = c.policy_version;
   p.scenario = sc.name;

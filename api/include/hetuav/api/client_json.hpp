@@ -33,6 +33,7 @@ struct PlannedAction {
   std::string direction;
   std::vector<double> next_position_m;
   std::vector<double> probabilities;
+  int codebook_entry = -1;  ///< a coupled policy's precoding choice (precoding.codebook_entry)
 };
 struct PlanReply {
   std::string policy, policy_sha256;

@@ -28,6 +28,10 @@ struct Policy {
   std::string name, version, sha256, scenario;
   ActorConfig config;
   std::vector<double> speed_levels_mps;
+  /// Coupled policies (the ISAC/MASAC baselines) also pick each UAV's precoding: the head has
+  /// movements x codebook actions, index movement * codebook + entry, the entries those of
+  /// hetuav/codebook.hpp. 0: movement actions only.
+  int codebook = 0;
   std::vector<int> uav_agent;  ///< which agent drives UAV k (one entry per trained UAV)
   nlohmann::json manifest;     ///< as loaded, minus the test vectors
   std::vector<std::shared_ptr<const ActorWeights>> agents;  ///< one actor per agent
@@ -44,6 +48,7 @@ Policy load_policy(const std::filesystem::path& manifest_path);
 struct PolicyExport {
   std::string name, version, scenario;
   std::vector<double> speed_levels_mps;
+  int codebook = 0;                                  ///< as Policy::codebook
   std::vector<int> uav_agent;                        ///< which agent drives UAV k
   std::vector<ActorWeights> agents;                  ///< all with the same config
   nlohmann::json recipe = nlohmann::json::object();  ///< how it was made (free form)

@@ -19,10 +19,11 @@ struct SimOptions {
   std::string scenario = "paper-4uav";  ///< name (scenarios_dir) or JSON file
   std::string scenarios_dir;            ///< default: the source tree's scenarios/
   std::vector<std::uint64_t> seeds = {30};
-  std::vector<std::string> methods = {"hover"};  ///< policy, expert, sca, hover, random
-  std::string policy;                            ///< for the policy method
-  std::string policies_dir;                      ///< --local policy method: where it lives
-  int slots = 0;                                 ///< 0: the scenario's N_T
+  /// policy (the --policy one), policy:NAME, expert, sca, hover, random
+  std::vector<std::string> methods = {"hover"};
+  std::string policy;        ///< for the policy method
+  std::string policies_dir;  ///< --local policy method: where it lives
+  int slots = 0;             ///< 0: the scenario's N_T
   std::string out_dir = "sim-out";
   std::string server;  ///< base URL; empty = local
   std::string precoder = "s2dc";
