@@ -120,7 +120,9 @@ def sweep(dirs, out):
         summary, scenario, _ = load_run(d)
         nk = len(scenario["uavs"])
         for r in summary["runs"]:
-            data.setdefault(r["method"], {}).setdefault(nk, []).append(r)
+            # A scenario's own policy (policy:scale-6 on scale-6) is one line across N_K.
+            m = "policy" if r["method"] == "policy:" + scenario["name"] else r["method"]
+            data.setdefault(m, {}).setdefault(nk, []).append(r)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
     for i, (m, by) in enumerate(sorted(data.items())):
         nks = sorted(by)
