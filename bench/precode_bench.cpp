@@ -2,10 +2,13 @@
 // printed beside the paper's MOSEK figures (../shared/spec/TARGETS.md).
 //
 //   hetuav-bench [--slots N] [--seed S] [--scenarios scale-2,scale-4,...] [--methods s2dc,direct]
+//                [--motion random|expert]
 //
-// Problems come from the environment: the scenario's UAVs fly seeded random moves and each
-// slot's channels and greedy association define one precoding problem. Every method solves the
-// same problems; times are medians over slots, objectives are means.
+// Problems come from the environment: the scenario's UAVs fly seeded random moves (--motion
+// random, the default) or the heuristic expert's trajectory (--motion expert: the UAVs reach
+// their targets and serve up to their capacity, so the problems are larger), and each slot's
+// channels and greedy association define one precoding problem. Every method solves the same
+// problems; times are medians over slots, objectives are means.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -16,6 +19,7 @@
 
 #include "hetuav/baselines.hpp"
 #include "hetuav/environment.hpp"
+#include "hetuav/expert.hpp"
 #include "hetuav/simple_policies.hpp"
 
 namespace {
@@ -56,11 +60,16 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "Layout, channel and motion seed")->capture_default_str();
   app.add_option("--scenarios", scenarios, "Comma-separated scenario names")->capture_default_str();
   app.add_option("--methods", methods, "Comma-separated methods")->capture_default_str();
+  std::string motion = "random";
+  app.add_option("--motion", motion, "How the UAVs fly between slots: random or expert")
+      ->check(CLI::IsMember({"random", "expert"}))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 
   const auto method_list = split(methods);
-  std::printf("# precode benchmark: %d slot(s) per scenario, seed %llu, median ms per slot\n",
-              slots, static_cast<unsigned long long>(seed));
+  std::printf(
+      "# precode benchmark: %d slot(s) per scenario, seed %llu, %s motion, median ms per slot\n",
+      slots, static_cast<unsigned long long>(seed), motion.c_str());
   std::printf("| scenario | served GTs | paper S2DC ms | target ms (1/20) |");
   for (const auto& m : method_list)
     std::printf(" %s ms median / p90 / iters | %s mean F |", m.c_str(), m.c_str());
@@ -73,9 +82,12 @@ int main(int argc, char** argv) {
     env.reset(seed);
     std::vector<PrecodingProblem> problems;
     std::vector<double> served;
+    const HeuristicExpert expert(sc);
     for (int t = 0; t < slots && !env.done(); ++t) {
       const auto r =
-          env.step(random_actions(env.action_space(), static_cast<int>(sc.uavs.size()), seed, t));
+          env.step(motion == "expert" ? expert.act(env.state().uav_positions)
+                                      : random_actions(env.action_space(),
+                                                       static_cast<int>(sc.uavs.size()), seed, t));
       problems.push_back(env.problem_at(r.positions, r.slot));
       served.push_back(problems.back().served_count());
     }
