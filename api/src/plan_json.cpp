@@ -105,6 +105,8 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* po
   // once warm.
   thread_local std::vector<VecF> swarm_probs;
   swarm_probabilities(req.state, actors, swarm_probs, pool);
+  // Coupled policies: action a = movement * codebook + entry.
+  const int per_move = std::max(p->codebook, 1);
   json actions = json::array();
   for (int k = 0; k < K; ++k) {
     const VecF& probs = swarm_probs[static_cast<std::size_t>(k)];
@@ -123,8 +125,6 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* po
     } else {
       probs.maxCoeff(&a);
     }
-    // Coupled policies: a = movement * codebook + entry.
-    const int per_move = std::max(p->codebook, 1);
     const int move = a / per_move;
     const int level = move / kDirections;
     const auto dir = static_cast<Direction>(move % kDirections);

@@ -57,15 +57,13 @@ class Progress {
   bool tty_;
 };
 
-/// One agent per UAV, saved and loaded as one archive.
-// The precoding codebook size stored in a checkpoint (0: movement actions only).
-int checkpoint_codebook(const fs::path& path) {
-  torch::serialize::InputArchive ar;
-  ar.load_from(path.string());
+// The precoding codebook size stored in a checkpoint archive (0: movement actions only).
+int checkpoint_codebook(torch::serialize::InputArchive& ar) {
   torch::Tensor cb;
   return ar.try_read("codebook", cb) ? static_cast<int>(cb.item<std::int64_t>()) : 0;
 }
 
+/// One agent per UAV, saved and loaded as one archive.
 struct Team {
   std::vector<std::unique_ptr<SacAgent>> agents;
   int codebook = 0;  ///< precoding codebook size of coupled runs (0: movement actions only)
@@ -107,8 +105,13 @@ struct Team {
   std::int64_t load(const fs::path& path, std::vector<ReplayBuffer>* buffers) {
     torch::serialize::InputArchive ar;
     ar.load_from(path.string());
-    torch::Tensor n, cb;
-    const std::int64_t stored_codebook = ar.try_read("codebook", cb) ? cb.item<std::int64_t>() : 0;
+    return load(ar, path, buffers);
+  }
+  /// The same from an archive already read from `path` (named in the messages).
+  std::int64_t load(torch::serialize::InputArchive& ar, const fs::path& path,
+                    std::vector<ReplayBuffer>* buffers) {
+    torch::Tensor n;
+    const int stored_codebook = checkpoint_codebook(ar);
     if (stored_codebook != codebook)
       throw std::runtime_error(path.string() +
                                (stored_codebook > 0
@@ -438,9 +441,11 @@ fs::path export_policy(const TrainConfig& c, const fs::path& checkpoint, const s
   const int K = static_cast<int>(sc.uavs.size());
   // A coupled checkpoint (isac-coupled, masac-coupled) exports as a coupled policy: its head
   // covers movement x codebook, and /v1/plan answers each UAV's precoding choice too.
-  const int codebook = checkpoint_codebook(checkpoint);
+  torch::serialize::InputArchive ar;  // read once: a checkpoint with buffers is ~240 MB
+  ar.load_from(checkpoint.string());
+  const int codebook = checkpoint_codebook(ar);
   Team team(codebook ? coupled_sac(c, sc) : c.sac, K, codebook);
-  team.load(checkpoint, nullptr);
+  team.load(ar, checkpoint, nullptr);
   api::PolicyExport p;
   p.codebook = codebook;
   p.name = name;
