@@ -281,6 +281,29 @@ TEST(Sim, ServiceAndLocalGiveIdenticalEpisodes) {
   EXPECT_NE(slurp(tmp / "server" / "summary.md").find("| policy | 1 |"), std::string::npos);
 }
 
+TEST(Sim, MethodsAreValidated) {
+  auto error_of = [](std::vector<std::string> methods, std::string policy) -> std::string {
+    hetuav::client::SimOptions o;
+    o.methods = std::move(methods);
+    o.policy = std::move(policy);
+    o.server = "http://127.0.0.1:1";
+    try {
+      o.validate();
+    } catch (const std::invalid_argument& e) {
+      return e.what();
+    }
+    return "accepted";
+  };
+  EXPECT_EQ(error_of({"policy:paper-4uav", "expert"}, ""), "accepted");
+  EXPECT_NE(error_of({"policy:"}, "").find("needs --policy NAME (or use policy:NAME)"),
+            std::string::npos);
+  EXPECT_NE(error_of({"policy"}, "").find("needs --policy NAME"), std::string::npos);
+  EXPECT_NE(error_of({"polisy:x"}, "")
+                .find("unknown method 'polisy:x' (available: policy, "
+                      "policy:NAME, expert, sca, hover, random)"),
+            std::string::npos);
+}
+
 TEST(Sim, ServerKilledMidEpisodeIsAClearErrorNotAHang) {
   auto srv = std::make_unique<LiveServer>();
   hetuav::client::SimOptions o;

@@ -554,6 +554,11 @@ class LifecycleTest(unittest.TestCase):
                             "--solver-queue", "100", "--http-threads", "8"], capture_output=True, timeout=20)
         self.assertEqual(p.returncode, 1)
         self.assertIn(b"http_threads", p.stderr)
+        for bad in ("0", "65"):
+            p = subprocess.run([os.environ.get("HETUAV_SERVER_BIN", "build/bin/hetuav-server"),
+                                "--inference-threads", bad], capture_output=True, timeout=20)
+            self.assertEqual(p.returncode, 1)
+            self.assertIn(b"inference_threads must be in [1, 64]", p.stderr)
 
 
 NGINX = "/usr/sbin/nginx"
