@@ -20,6 +20,8 @@
 #include "hetuav/baselines.hpp"
 #include "hetuav/environment.hpp"
 #include "hetuav/expert.hpp"
+#include "hetuav/random_problem.hpp"
+#include "hetuav/s2dc.hpp"
 #include "hetuav/simple_policies.hpp"
 
 namespace {
@@ -48,6 +50,102 @@ std::vector<std::string> split(const std::string& s) {
   return out;
 }
 
+// KEY=VALUE,... over S2dcOptions' defaults; throws naming a bad key or value.
+S2dcOptions parse_s2dc_overrides(const std::string& text) {
+  S2dcOptions o;
+  for (const auto& kv : split(text)) {
+    const auto eq = kv.find('=');
+    if (eq == std::string::npos) throw std::invalid_argument("'" + kv + "' is not KEY=VALUE");
+    const std::string key = kv.substr(0, eq);
+    const double v = std::stod(kv.substr(eq + 1));
+    const auto as_int = [&]() { return static_cast<int>(v); };
+    if (key == "max_iterations")
+      o.max_iterations = as_int();
+    else if (key == "probe_iterations")
+      o.probe_iterations = as_int();
+    else if (key == "ipopt_max_iterations")
+      o.ipopt_max_iterations = as_int();
+    else if (key == "ipopt_tolerance")
+      o.ipopt_tolerance = v;
+    else if (key == "polish")
+      o.polish = v != 0.0;
+    else if (key == "polish_max_iterations")
+      o.polish_max_iterations = as_int();
+    else if (key == "extrapolate")
+      o.extrapolate = v != 0.0;
+    else if (key == "penalty_initial")
+      o.penalty_initial = v;
+    else if (key == "penalty_growth")
+      o.penalty_growth = v;
+    else if (key == "penalty_max")
+      o.penalty_max = v;
+    else if (key == "relaxed_phase")
+      o.relaxed_phase = v != 0.0;
+    else if (key == "tolerance")
+      o.tolerance = v;
+    else
+      throw std::invalid_argument("unknown option '" + key + "'");
+  }
+  o.validate();
+  return o;
+}
+
+// One line per start and one for the polish: where an S2DC solve spends its time.
+void print_trace(std::FILE* out, const std::string& scenario, const PrecodingProblem& p,
+                 const PrecodeReport& rep, const S2dcDiagnostics& d) {
+  std::fprintf(out, "%s: K=%d served=%d eves=%d: F %.4f in %.1f ms (%s)\n", scenario.c_str(),
+               p.uavs(), p.served_count(), p.eves(), rep.evaluation.objective, rep.solve_ms,
+               rep.message.c_str());
+  for (const auto& s : d.starts) {
+    std::fprintf(out, "  start %-10s %2zu DC steps %4d Ipopt its %8.1f ms  F %.4f  [%s]%s\n",
+                 s.start.c_str(), s.step_ipopt_iterations.size(), s.ipopt_iterations, s.ms,
+                 s.final_objective, s.stop_reason.c_str(),
+                 s.start == d.chosen_start ? " (chosen)" : "");
+  }
+  std::fprintf(out, "  polish     %4d Ipopt its %8.1f ms  %s\n", d.polish_ipopt_iterations,
+               d.polish_ms, d.polish_improved ? "improved" : "no gain");
+}
+
+// S2DC vs the direct NLP and MRT on the random population: how often S2DC is at least as good,
+// mean and worst F ratios, median times.
+int run_population(int count, const S2dcOptions& options, bool trace) {
+  S2dcPrecoder s2dc(options);
+  DirectPrecoder direct;
+  int ge_mrt = 0, ge_direct = 0;
+  double sum_ratio = 0.0, worst = 1e9;
+  std::vector<double> ms_s2dc, ms_direct;
+  std::printf(
+      "| instance | K | M | served | eves | s2dc F | direct F | mrt F | s2dc ms | direct ms |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n");
+  for (int t = 0; t < count; ++t) {
+    const PrecodingProblem p = random_precoding_problem(7000 + static_cast<std::uint64_t>(t));
+    S2dcDiagnostics diag;
+    const PrecodeReport rs = s2dc.precode(p, nullptr, &diag);
+    if (trace) print_trace(stderr, "instance " + std::to_string(t), p, rs, diag);
+    const PrecodeReport rd = direct.precode(p, nullptr);
+    if (trace)
+      std::fprintf(stderr, "  direct: F %.4f (%s)\n", rd.evaluation.objective, rd.message.c_str());
+    const double fs = rs.evaluation.objective, fd = rd.evaluation.objective;
+    const double fm = MrtPrecoder().precode(p, nullptr).evaluation.objective;
+    const double tol = 1e-6 * std::max(1.0, fd);
+    ge_mrt += fs >= fm - tol;
+    ge_direct += fs >= fd - tol;
+    const double r = fd > 1e-9 ? fs / fd : 1.0;
+    sum_ratio += r;
+    worst = std::min(worst, r);
+    ms_s2dc.push_back(rs.solve_ms);
+    ms_direct.push_back(rd.solve_ms);
+    std::printf("| %d | %d | %d | %d | %d | %.4f | %.4f | %.4f | %.1f | %.1f |\n", t, p.uavs(),
+                p.antennas, p.served_count(), p.eves(), fs, fd, fm, rs.solve_ms, rd.solve_ms);
+    std::fflush(stdout);
+  }
+  std::printf(
+      "\npopulation of %d: S2DC >= MRT on %d, >= direct on %d; F ratio to direct mean %.3f, "
+      "worst %.3f; median ms S2DC %.1f, direct %.1f\n",
+      count, ge_mrt, ge_direct, sum_ratio / count, worst, median(ms_s2dc), median(ms_direct));
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -64,9 +162,31 @@ int main(int argc, char** argv) {
   app.add_option("--motion", motion, "How the UAVs fly between slots: random or expert")
       ->check(CLI::IsMember({"random", "expert"}))
       ->capture_default_str();
+  std::string s2dc_overrides;
+  app.add_option(
+      "--s2dc", s2dc_overrides,
+      "S2DC option overrides, KEY=VALUE,... (max_iterations, probe_iterations, "
+      "ipopt_max_iterations, ipopt_tolerance, polish, polish_max_iterations, "
+      "extrapolate, penalty_initial, penalty_growth, penalty_max, relaxed_phase, tolerance)");
+  int population = 0;
+  app.add_option("--population", population,
+                 "Instead of the scenario table: S2DC against the direct NLP and the matched "
+                 "filter on N random problems of issue 3's population (seeds 7000...)");
+  bool trace = false;
+  app.add_flag("--trace", trace,
+               "Per problem, print S2DC's stages to stderr (per start: DC steps, Ipopt "
+               "iterations, ms; the polish)");
   CLI11_PARSE(app, argc, argv);
 
   const auto method_list = split(methods);
+  S2dcOptions s2dc_options;
+  try {
+    s2dc_options = parse_s2dc_overrides(s2dc_overrides);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "hetuav-bench: --s2dc: %s\n", e.what());
+    return 2;
+  }
+  if (population > 0) return run_population(population, s2dc_options, trace);
   std::printf(
       "# precode benchmark: %d slot(s) per scenario, seed %llu, %s motion, median ms per slot\n",
       slots, static_cast<unsigned long long>(seed), motion.c_str());
@@ -103,9 +223,13 @@ int main(int argc, char** argv) {
       std::vector<double> ms;
       double fsum = 0.0, isum = 0.0;
       for (const auto& p : problems) {
-        auto pre = make_precoder(m, {});
+        std::unique_ptr<Precoder> pre =
+            m == "s2dc" ? std::make_unique<S2dcPrecoder>(s2dc_options) : make_precoder(m, {});
+        S2dcDiagnostics diag;
+        auto* s2dc = trace ? dynamic_cast<S2dcPrecoder*>(pre.get()) : nullptr;
         const auto t0 = std::chrono::steady_clock::now();
-        const auto rep = pre->precode(p, nullptr);
+        const auto rep = s2dc ? s2dc->precode(p, nullptr, &diag) : pre->precode(p, nullptr);
+        if (s2dc) print_trace(stderr, name, p, rep, diag);
         ms.push_back(
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                 .count());

@@ -18,6 +18,7 @@ add_library(hetuav_core
   src/observation.cpp
   src/actor.cpp
   src/worker_pool.cpp
+  src/random_problem.cpp
   src/s2dc.cpp
   src/zf.cpp
   src/direct.cpp

@@ -206,6 +206,7 @@ void sanitise_common(const PrecodingProblem& np, Iterate& it, Evaluation& ev) {
 StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& np, Iterate it,
                        const S2dcOptions& o, std::optional<Clock::time_point> deadline,
                        std::string name, int max_iterations, double mu0) {
+  const auto t_start = Clock::now();
   StartOutcome out;
   out.trace.start = std::move(name);
   // Rank-one recovery of an accepted iterate: the precoders one would transmit.
@@ -301,6 +302,10 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
         escape = true;  // retry this step with the unclipped minorant
         continue;
       }
+      if (mu == 0.0 && o.penalty_initial > 0.0 && rank_residual(it) > o.rank_tolerance) {
+        mu = o.penalty_initial;  // the relaxed phase is over: enforce rank one from here
+        continue;
+      }
       out.trace.stop_reason = "step did not improve the penalised objective";
       out.converged = true;
       break;
@@ -341,6 +346,10 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     ++out.iterations;
     const bool small = gain <= o.tolerance * std::max(std::abs(before), 1e-3);
     const bool rank_ok = rank_residual(it) <= o.rank_tolerance;
+    if (small && !rank_ok && mu == 0.0 && o.penalty_initial > 0.0) {
+      mu = o.penalty_initial;  // the relaxed phase has stalled: enforce rank one from here
+      continue;
+    }
     if (small && (rank_ok || mu >= o.penalty_max)) {
       if (!was_escape && any_clipped()) {
         escape = true;
@@ -353,6 +362,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     mu = std::min(mu * o.penalty_growth, o.penalty_max);
   }
   if (out.trace.stop_reason.empty()) out.trace.stop_reason = "max_iterations";
+  out.trace.ms = std::chrono::duration<double, std::milli>(Clock::now() - t_start).count();
   out.it = std::move(it);
   out.mu = mu;
   return out;
@@ -454,8 +464,9 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     Precoders sp = s.precoders;
     Evaluation sev = evaluate(problem, sp);
     repair_common(problem, sp, sev);
-    StartOutcome o = run_start(problem, np, iterate_from(problem, sp, problem.antennas), options_,
-                               deadline, s.name, probe, options_.penalty_initial);
+    StartOutcome o =
+        run_start(problem, np, iterate_from(problem, sp, problem.antennas), options_, deadline,
+                  s.name, probe, options_.relaxed_phase ? 0.0 : options_.penalty_initial);
     deadline_hit = o.hit_deadline;
     // The start itself is a candidate too (the answer is never worse than where it began).
     Evaluation ev0 = evaluate(problem, s.precoders);
@@ -489,6 +500,7 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     append(o.trace.step_status, more.trace.step_status);
     o.trace.rejected_steps += more.trace.rejected_steps;
     o.trace.ipopt_iterations += more.trace.ipopt_iterations;
+    o.trace.ms += more.trace.ms;
     if (more.best_ev.objective > o.best_ev.objective) {
       o.best = std::move(more.best);
       o.best_ev = std::move(more.best_ev);
@@ -509,7 +521,14 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     so.max_iter = options_.polish_max_iterations;
     so.deadline = deadline;
     so.warm_start = false;
+    const auto t_polish = Clock::now();
     const RefineResult rr = refine_direct(problem, np, r.precoders, r.evaluation, so);
+    if (diagnostics) {
+      diagnostics->polish_ipopt_iterations = rr.iterations;
+      diagnostics->polish_ms =
+          std::chrono::duration<double, std::milli>(Clock::now() - t_polish).count();
+      diagnostics->polish_improved = rr.improved;
+    }
     deadline_hit = rr.status == nlp::SolveStatus::kTimeLimit;
     if (rr.improved) {
       r.trace.push_back(r.evaluation.objective);

@@ -10,6 +10,7 @@
 #include "hetuav/baselines.hpp"
 #include "hetuav/codebook.hpp"
 #include "hetuav/random.hpp"
+#include "hetuav/random_problem.hpp"
 #include "hetuav/s2dc.hpp"
 #include "nlp/nlp.hpp"
 
@@ -127,7 +128,8 @@ TEST(S2dc, PenalisedObjectiveNeverDecreasesAndBeatsMatchedFilter) {
         // A rejected step is the safeguard; it must stay the exception.
         if (a < b - kMonotoneSlack * std::max(1.0, std::abs(b))) ++rejected;
       }
-      EXPECT_LE(st.rejected_steps, 1);  // a rejected step ends the start
+      // A rejected step ends the relaxed phase, a second one ends the start.
+      EXPECT_LE(st.rejected_steps, 2);
     }
     const double f_mrt = mrt.precode(prob, nullptr).evaluation.objective;
     EXPECT_GE(r.evaluation.objective, f_mrt - 1e-9) << "instance " << t;
@@ -142,6 +144,50 @@ TEST(S2dc, PenalisedObjectiveNeverDecreasesAndBeatsMatchedFilter) {
   }
   EXPECT_GT(steps, 20);
   EXPECT_LE(rejected * 10, steps) << rejected << " of " << steps << " DC steps decreased";
+}
+
+// The penalty schedule of s2dc.hpp: mu = 0 (plain SDR-DC) until those steps stall, then
+// penalty_initial growing geometrically to penalty_max; without the relaxed phase it starts at
+// penalty_initial.
+TEST(S2dc, PenaltyStartsWhenTheRelaxedPhaseStalls) {
+  for (const bool relaxed : {true, false}) {
+    hetuav::S2dcOptions o;
+    o.relaxed_phase = relaxed;
+    // The SDR-DC iterates of these instances are rank one to rounding (residual ~1e-16), so the
+    // relaxed phase alone would converge; a residual target below rounding makes every stall
+    // switch the penalty on.
+    o.rank_tolerance = 1e-30;
+    hetuav::S2dcPrecoder s2dc(o);
+    int switched = 0;
+    for (std::uint64_t t = 0; t < 5; ++t) {
+      hetuav::S2dcDiagnostics d;
+      s2dc.precode(hetuav::random_precoding_problem(7000 + t), nullptr, &d);
+      for (const auto& st : d.starts) {
+        if (st.mu.empty()) continue;
+        EXPECT_DOUBLE_EQ(st.mu.front(), relaxed ? 0.0 : o.penalty_initial) << st.start;
+        bool on = false;
+        for (std::size_t l = 0; l < st.mu.size(); ++l) {
+          if (l > 0) {
+            EXPECT_GE(st.mu[l], st.mu[l - 1]) << st.start << " step " << l;
+            // Same weight (a step retried after a rejection) or one growth step.
+            const double grown = std::min(o.penalty_max, o.penalty_growth * st.mu[l - 1]);
+            if (st.mu[l - 1] > 0.0) {
+              EXPECT_TRUE(st.mu[l] == st.mu[l - 1] || std::abs(st.mu[l] - grown) <= 1e-12 * grown)
+                  << st.start << " step " << l << ": " << st.mu[l - 1] << " -> " << st.mu[l];
+            }
+          }
+          if (st.mu[l] > 0.0 && !on) {
+            on = true;
+            EXPECT_DOUBLE_EQ(st.mu[l], o.penalty_initial) << st.start << " step " << l;
+            switched += relaxed && l > 0;
+          }
+        }
+      }
+    }
+    if (relaxed) {
+      EXPECT_GT(switched, 0) << "no start ever left the relaxed phase";
+    }
+  }
 }
 
 }  // namespace
@@ -265,38 +311,6 @@ TEST(S2dc, MalformedWarmStartThrows) {
 
 namespace {
 
-// The population: 1-4 UAVs, 1-7 GTs each, 0-5 Eves, M in {2, 4}.
-hetuav::PrecodingProblem population_instance(std::uint64_t seed) {
-  hetuav::Rng rng(seed);
-  hetuav::ModelParams mp;
-  mp.antennas = rng.uniform() < 0.5 ? 2 : 4;
-  const int K = static_cast<int>(rng.uniform_int(1, 4));
-  std::vector<hetuav::Uav> uavs;
-  std::vector<hetuav::Vec2> pos;
-  std::vector<hetuav::GroundNode> gts, eves;
-  std::vector<std::vector<int>> served(static_cast<std::size_t>(K));
-  for (int k = 0; k < K; ++k) {
-    const double x = rng.uniform(100, 300), y = rng.uniform(100, 300);
-    pos.emplace_back(x, y);
-    const int n = static_cast<int>(rng.uniform_int(1, 7));
-    uavs.push_back({pos.back(), 80.0, n, {}});
-    for (int i = 0; i < n; ++i) {  // GTs inside this UAV's coverage
-      const double r = rng.uniform(0, 75), a = rng.uniform(0, 6.283185307);
-      served[static_cast<std::size_t>(k)].push_back(static_cast<int>(gts.size()));
-      gts.push_back({pos.back() + r * hetuav::Vec2(std::cos(a), std::sin(a))});
-    }
-  }
-  const int E = static_cast<int>(rng.uniform_int(0, 5));
-  for (int e = 0; e < E; ++e) {
-    const double x = rng.uniform(50, 350), y = rng.uniform(50, 350);
-    eves.push_back({{x, y}});
-  }
-  auto ch = hetuav::generate_channels(mp, pos, gts, eves, seed, 0);
-  auto p = hetuav::make_problem(mp, uavs, pos, gts, eves, std::move(ch), served);
-  // A GT may also sit in another UAV's coverage; it stays with the UAV it was placed for.
-  return p;
-}
-
 TEST(S2dc, PopulationAgainstMatchedFilterAndDirectNlp) {
   const int count =
       std::getenv("HETUAV_POPULATION") ? std::atoi(std::getenv("HETUAV_POPULATION")) : 20;
@@ -305,7 +319,7 @@ TEST(S2dc, PopulationAgainstMatchedFilterAndDirectNlp) {
   int ge_mrt = 0, ge_direct = 0;
   double sum_ratio_mrt = 0, sum_ratio_direct = 0, worst_direct = 1e9;
   for (int t = 0; t < count; ++t) {
-    const auto prob = population_instance(7000 + t);
+    const auto prob = hetuav::random_precoding_problem(7000 + t);
     const double fs = s2dc.precode(prob, nullptr).evaluation.objective;
     const double fm = hetuav::MrtPrecoder().precode(prob, nullptr).evaluation.objective;
     const double fd = direct.precode(prob, nullptr).evaluation.objective;

@@ -19,7 +19,9 @@
 //   Exception: at F = 0 clipped private terms keep their unclipped rates (a looser minorant) so
 //   the iterations can leave the flat region; F cannot fall below 0 there.
 // - Rank one: the objective adds mu * sum_W (v^H W v - tr W) with v the principal eigenvector of
-//   the iterate. The penalty weight grows geometrically: mu_l = min(mu0 * growth^l, mu_max).
+//   the iterate. The penalty weight: 0 in a relaxed phase (plain SDR-DC) until those steps
+//   stall with a rank-one residual above target, then mu0, growing geometrically
+//   (mu <- min(growth * mu, mu_max)) after every step.
 // - Acceleration: tangent steps shrink Eve leakage by a bounded factor per step, so plain DC
 //   creeps; after each step the move is extrapolated (factor 2..64) while the true penalised
 //   objective improves.
@@ -37,12 +39,17 @@
 namespace hetuav {
 
 struct S2dcOptions {
-  int max_iterations = 30;            ///< DC iterations per start
-  double tolerance = 1e-4;            ///< stop when the relative improvement of F is below this
-  double penalty_initial = 0.1;       ///< mu0, bit/s/Hz per unit of normalised power
-  double penalty_growth = 2.0;        ///< mu_{l+1} = growth * mu_l
-  double penalty_max = 100.0;         ///< cap on mu
-  double rank_tolerance = 1e-3;       ///< target rank-one residual for "converged"
+  int max_iterations = 30;       ///< DC iterations per start
+  double tolerance = 1e-4;       ///< stop when the relative improvement of F is below this
+  double penalty_initial = 0.1;  ///< mu0, bit/s/Hz per unit of normalised power
+  double penalty_growth = 2.0;   ///< mu_{l+1} = growth * mu_l
+  double penalty_max = 100.0;    ///< cap on mu
+  double rank_tolerance = 1e-3;  ///< target rank-one residual for "converged"
+  /// Relaxed phase first: mu = 0 (the plain SDR-DC iterations) until they stall (a small gain
+  /// or a rejected step) with a rank-one residual above rank_tolerance; only then the penalty
+  /// starts at penalty_initial and grows. A penalty from the first step locks every beam's
+  /// direction early (it charges mu |w|^2 sin^2 of any rotation) and ends in worse optima.
+  bool relaxed_phase = true;
   std::optional<double> deadline_ms;  ///< wall-clock budget from the call; none by default
   double mrt_common_fraction = 0.3;   ///< common-stream share of the matched-filter start
   /// After each accepted DC step V -> V + D, also try V + t D (t = 2, 4, ..., 64) and keep the
@@ -76,10 +83,14 @@ struct S2dcDiagnostics {
     int rejected_steps = 0;
     int ipopt_iterations = 0;
     double final_objective = 0.0;  ///< F of the rank-one vectors recovered at the end
+    double ms = 0.0;               ///< wall time of this start's DC iterations
     std::string stop_reason;
   };
   std::vector<StartTrace> starts;
   std::string chosen_start;
+  int polish_ipopt_iterations = 0;  ///< Ipopt iterations of the direct-NLP polish (0: none)
+  double polish_ms = 0.0;           ///< wall time of the polish
+  bool polish_improved = false;
 };
 
 class S2dcPrecoder final : public Precoder {
