@@ -22,6 +22,20 @@ set_tests_properties(sim.sca_s2dc_method PROPERTIES
   PASS_REGULAR_EXPRESSION "sca seed 30: secrecy [0-9.]+ b/s/Hz")
 add_test(NAME cli.unknown_scenario_fails COMMAND hetuav episode --scenario no-such-scenario)
 set_tests_properties(cli.unknown_scenario_fails PROPERTIES WILL_FAIL TRUE)
+if(TARGET hetuav-bench)
+  # The precoding bench's modes: the scenario table, S2DC's per-start trace, the population.
+  add_test(NAME bench.trace_smoke COMMAND hetuav-bench --slots 1 --scenarios scale-2
+    --methods s2dc,mrt --trace --s2dc max_iterations=3,polish_max_iterations=20)
+  set_tests_properties(bench.trace_smoke PROPERTIES
+    PASS_REGULAR_EXPRESSION "start slnr +[0-9]+ DC steps.*\\| scale-2 \\|")
+  add_test(NAME bench.population_smoke COMMAND hetuav-bench --population 2
+    --s2dc max_iterations=3,polish=0)
+  set_tests_properties(bench.population_smoke PROPERTIES
+    PASS_REGULAR_EXPRESSION "population of 2: S2DC >= MRT on [0-9]+, >= direct on [0-9]+")
+  add_test(NAME bench.bad_s2dc_option_fails COMMAND hetuav-bench --s2dc no_such_option=1)
+  set_tests_properties(bench.bad_s2dc_option_fails PROPERTIES
+    PASS_REGULAR_EXPRESSION "--s2dc: unknown option 'no_such_option'")
+endif()
 
 # Black-box service tests: the real hetuav-server on ephemeral ports (Python stdlib +
 # Debian's python3-jsonschema/python3-yaml; every response checked against openapi.yaml).

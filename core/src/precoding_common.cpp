@@ -162,9 +162,32 @@ Iterate iterate_from(const PrecodingProblem& original, const Precoders& pc, int 
   return it;
 }
 
+namespace {
+// True when two precoder sets are the same beams (to rounding): e.g. null-steering that fell
+// back to the matched filter for every UAV (M <= |E_k|) duplicates the matched-filter start.
+bool same_beams(const Precoders& a, const Precoders& b) {
+  auto close = [](const CVec& x, const CVec& y) {
+    return (x - y).norm() <= 1e-12 * std::max({x.norm(), y.norm(), 1e-300});
+  };
+  if (a.size() != b.size()) return false;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    if (a[k].priv.size() != b[k].priv.size() || !close(a[k].common, b[k].common)) return false;
+    for (std::size_t j = 0; j < a[k].priv.size(); ++j)
+      if (!close(a[k].priv[j], b[k].priv[j])) return false;
+  }
+  return true;
+}
+}  // namespace
+
 std::vector<Start> standard_starts(const PrecodingProblem& problem, const Precoders* warm,
                                    bool slnr, bool mrt, double mrt_common_fraction) {
   std::vector<Start> starts;
+  // A start that repeats an earlier one is dropped (it would only repeat its DC iterations).
+  auto add = [&](std::string name, Precoders pc) {
+    for (const auto& s : starts)
+      if (same_beams(s.precoders, pc)) return;
+    starts.push_back({std::move(name), std::move(pc)});
+  };
   if (warm) {
     Precoders w = *warm;
     bool any = false;
@@ -180,15 +203,15 @@ std::vector<Start> standard_starts(const PrecodingProblem& problem, const Precod
     if (any) starts.push_back({"warm", std::move(w)});
   }
   if (slnr) {
-    starts.push_back({"slnr", slnr_beams(problem)});
-    starts.push_back({"zf", ZfPrecoder::beams(problem)});
+    add("slnr", slnr_beams(problem));
+    add("zf", ZfPrecoder::beams(problem));
     if (mrt_common_fraction > 0.0)
-      starts.push_back({"zf_common", ZfPrecoder::beams(problem, nullptr, mrt_common_fraction)});
+      add("zf_common", ZfPrecoder::beams(problem, nullptr, mrt_common_fraction));
   }
   if (mrt) {
-    starts.push_back({"mrt", MrtPrecoder::beams(problem, 0.0)});
+    add("mrt", MrtPrecoder::beams(problem, 0.0));
     if (mrt_common_fraction > 0.0)
-      starts.push_back({"mrt_common", MrtPrecoder::beams(problem, mrt_common_fraction)});
+      add("mrt_common", MrtPrecoder::beams(problem, mrt_common_fraction));
   }
   if (starts.empty()) starts.push_back({"mrt", MrtPrecoder::beams(problem, 0.0)});
   return starts;

@@ -51,7 +51,8 @@ struct Start {
 };
 /// SLNR and null-steering beams with the common stream off, matched filter without and with a
 /// common stream (share `mrt_common_fraction`, skipped when 0), and the caller's warm start (first,
-/// scaled into the budget) when it carries power.
+/// scaled into the budget) when it carries power. A start whose beams repeat an earlier start's
+/// (null-steering that fell back to the matched filter everywhere) is left out.
 std::vector<Start> standard_starts(const PrecodingProblem& problem, const Precoders* warm,
                                    bool slnr, bool mrt, double mrt_common_fraction);
 

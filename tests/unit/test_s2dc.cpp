@@ -238,6 +238,38 @@ TEST(S2dc, WarmStartFromPreviousSlotTakesFewerIterations) {
   EXPECT_LT(warm, cold);
 }
 
+// A start whose beams repeat an earlier start's is not run twice: null-steering that fell
+// back to the matched filter for every UAV (M <= |E_k|) is the matched-filter start.
+TEST(S2dc, RepeatedStartsRunOnce) {
+  auto same = [](const hetuav::Precoders& a, const hetuav::Precoders& b) {
+    for (std::size_t k = 0; k < a.size(); ++k)
+      for (std::size_t j = 0; j < a[k].priv.size(); ++j)
+        if ((a[k].priv[j] - b[k].priv[j]).norm() > 1e-12 * (a[k].priv[j].norm() + 1e-300))
+          return false;
+    return true;
+  };
+  hetuav::S2dcOptions o;
+  o.max_iterations = 3;
+  o.polish = false;
+  hetuav::S2dcPrecoder s2dc(o);
+  int repeated = 0, distinct = 0;
+  for (std::uint64_t t = 0; t < 40 && (repeated < 2 || distinct < 2); ++t) {
+    const auto prob = hetuav::random_precoding_problem(7000 + t);
+    const bool dup = same(hetuav::ZfPrecoder::beams(prob), hetuav::MrtPrecoder::beams(prob, 0.0));
+    hetuav::S2dcDiagnostics d;
+    s2dc.precode(prob, nullptr, &d);
+    const bool ran_zf = std::any_of(d.starts.begin(), d.starts.end(),
+                                    [](const auto& st) { return st.start == "zf"; });
+    const bool ran_mrt = std::any_of(d.starts.begin(), d.starts.end(),
+                                     [](const auto& st) { return st.start == "mrt"; });
+    EXPECT_TRUE(ran_zf) << "instance " << t << ": zf is the first of the two";
+    EXPECT_EQ(ran_mrt, !dup) << "instance " << t;
+    (dup ? repeated : distinct) += 1;
+  }
+  EXPECT_GE(repeated, 2);
+  EXPECT_GE(distinct, 2);
+}
+
 TEST(S2dc, NoServedGts) {
   auto prob = random_problem(3);
   for (auto& s : prob.served) s.clear();
