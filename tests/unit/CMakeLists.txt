@@ -22,7 +22,8 @@ target_link_libraries(unit_tests PRIVATE hetuav_cli hetuav::api hetuav::core GTe
 target_include_directories(unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
 set(HETUAV_TEST_POLICY_DIR ${PROJECT_BINARY_DIR}/test-policies)
 target_compile_definitions(unit_tests PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_SCENARIOS_DIR}"
-  HETUAV_TEST_POLICY_DIR="${HETUAV_TEST_POLICY_DIR}")
+  HETUAV_TEST_POLICY_DIR="${HETUAV_TEST_POLICY_DIR}"
+  HETUAV_SHIPPED_POLICY_DIR="${PROJECT_SOURCE_DIR}/policies")
 # A policy with random weights and test vectors from the independent NumPy reference
 # (Debian's python3-numpy, so the system interpreter).
 add_test(NAME policy.generate_test_policy

@@ -11,6 +11,7 @@
 #include "hetuav/api/plan_json.hpp"
 #include "hetuav/api/policy_file.hpp"
 #include "hetuav/codebook.hpp"
+#include "hetuav/scenario.hpp"
 
 namespace {
 
@@ -292,6 +293,30 @@ TEST(Plan, ErrorsCarryCodeAndPointer) {
     EXPECT_EQ(e.code(), hetuav::api::ErrorCode::kInvalidValue);
     EXPECT_EQ(e.pointer(), "/uavs");
   }
+}
+
+}  // namespace
+
+namespace {
+
+// Every policy shipped in policies/ loads (its test vectors match the Eigen engine), names a
+// built-in scenario, and has one agent assignment per UAV of that scenario.
+TEST(ShippedPolicies, EveryManifestLoadsForItsScenario) {
+  int count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(HETUAV_SHIPPED_POLICY_DIR)) {
+    if (entry.path().extension() != ".json") continue;
+    SCOPED_TRACE(entry.path().string());
+    const auto p = hetuav::api::load_policy(entry.path());
+    EXPECT_EQ(p.name, entry.path().stem().string());
+    const hetuav::Scenario sc = hetuav::make_builtin_scenario(p.scenario, 30);
+    EXPECT_EQ(p.uav_agent.size(), sc.uavs.size());
+    for (int a : p.uav_agent) {
+      EXPECT_GE(a, 0);
+      EXPECT_LT(a, static_cast<int>(p.agents.size()));
+    }
+    ++count;
+  }
+  EXPECT_GE(count, 5);
 }
 
 }  // namespace
