@@ -56,8 +56,16 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
   for (const auto& kv : split(text)) {
     const auto eq = kv.find('=');
     if (eq == std::string::npos) throw std::invalid_argument("'" + kv + "' is not KEY=VALUE");
-    const std::string key = kv.substr(0, eq);
-    const double v = std::stod(kv.substr(eq + 1));
+    const std::string key = kv.substr(0, eq), text_value = kv.substr(eq + 1);
+    double v = 0.0;
+    std::size_t used = 0;
+    try {
+      v = std::stod(text_value, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != text_value.size())
+      throw std::invalid_argument("'" + key + "' needs a number, got '" + text_value + "'");
     const auto as_int = [&]() { return static_cast<int>(v); };
     if (key == "max_iterations")
       o.max_iterations = as_int();

@@ -226,6 +226,13 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
   out.trace.objective.push_back(ev.objective);
   record(it);
   double mu = mu0;
+  // The relaxed phase (mu = 0) ends when its steps stall (a small gain or a rejected step) with
+  // the iterate not yet rank one: from then on the penalty enforces rank one.
+  auto end_relaxed_phase = [&](bool rank_ok) {
+    if (mu != 0.0 || o.penalty_initial <= 0.0 || rank_ok) return false;
+    mu = o.penalty_initial;
+    return true;
+  };
   // Escape step: where a clipped private term ([x]+ at 0) is locally flat, the tight minorant
   // cannot see an improvement. When the tight steps stall, one step uses the unclipped rates
   // (a looser minorant); it is kept only if the true penalised objective does not decrease.
@@ -302,10 +309,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
         escape = true;  // retry this step with the unclipped minorant
         continue;
       }
-      if (mu == 0.0 && o.penalty_initial > 0.0 && rank_residual(it) > o.rank_tolerance) {
-        mu = o.penalty_initial;  // the relaxed phase is over: enforce rank one from here
-        continue;
-      }
+      if (end_relaxed_phase(rank_residual(it) <= o.rank_tolerance)) continue;
       out.trace.stop_reason = "step did not improve the penalised objective";
       out.converged = true;
       break;
@@ -346,10 +350,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     ++out.iterations;
     const bool small = gain <= o.tolerance * std::max(std::abs(before), 1e-3);
     const bool rank_ok = rank_residual(it) <= o.rank_tolerance;
-    if (small && !rank_ok && mu == 0.0 && o.penalty_initial > 0.0) {
-      mu = o.penalty_initial;  // the relaxed phase has stalled: enforce rank one from here
-      continue;
-    }
+    if (small && end_relaxed_phase(rank_ok)) continue;
     if (small && (rank_ok || mu >= o.penalty_max)) {
       if (!was_escape && any_clipped()) {
         escape = true;
