@@ -20,6 +20,7 @@
 #include "hetuav/baselines.hpp"
 #include "hetuav/environment.hpp"
 #include "hetuav/expert.hpp"
+#include "hetuav/population.hpp"
 #include "hetuav/random_problem.hpp"
 #include "hetuav/s2dc.hpp"
 #include "hetuav/simple_policies.hpp"
@@ -71,6 +72,8 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.max_iterations = as_int();
     else if (key == "probe_iterations")
       o.probe_iterations = as_int();
+    else if (key == "finalists")
+      o.finalists = as_int();
     else if (key == "ipopt_max_iterations")
       o.ipopt_max_iterations = as_int();
     else if (key == "ipopt_tolerance")
@@ -117,40 +120,28 @@ void print_trace(std::FILE* out, const std::string& scenario, const PrecodingPro
 // S2DC vs the direct NLP and MRT on the random population: how often S2DC is at least as good,
 // mean and worst F ratios, median times.
 int run_population(int count, const S2dcOptions& options, bool trace) {
-  S2dcPrecoder s2dc(options);
-  DirectPrecoder direct;
-  int ge_mrt = 0, ge_direct = 0;
-  double sum_ratio = 0.0, worst = 1e9;
-  std::vector<double> ms_s2dc, ms_direct;
   std::printf(
       "| instance | K | M | served | eves | s2dc F | direct F | mrt F | s2dc ms | direct ms |\n"
       "|---|---|---|---|---|---|---|---|---|---|\n");
-  for (int t = 0; t < count; ++t) {
-    const PrecodingProblem p = random_precoding_problem(7000 + static_cast<std::uint64_t>(t));
-    S2dcDiagnostics diag;
-    const PrecodeReport rs = s2dc.precode(p, nullptr, &diag);
-    if (trace) print_trace(stderr, "instance " + std::to_string(t), p, rs, diag);
-    const PrecodeReport rd = direct.precode(p, nullptr);
-    if (trace)
-      std::fprintf(stderr, "  direct: F %.4f (%s)\n", rd.evaluation.objective, rd.message.c_str());
-    const double fs = rs.evaluation.objective, fd = rd.evaluation.objective;
-    const double fm = MrtPrecoder().precode(p, nullptr).evaluation.objective;
-    const double tol = 1e-6 * std::max(1.0, fd);
-    ge_mrt += fs >= fm - tol;
-    ge_direct += fs >= fd - tol;
-    const double r = fd > 1e-9 ? fs / fd : 1.0;
-    sum_ratio += r;
-    worst = std::min(worst, r);
-    ms_s2dc.push_back(rs.solve_ms);
-    ms_direct.push_back(rd.solve_ms);
-    std::printf("| %d | %d | %d | %d | %d | %.4f | %.4f | %.4f | %.1f | %.1f |\n", t, p.uavs(),
-                p.antennas, p.served_count(), p.eves(), fs, fd, fm, rs.solve_ms, rd.solve_ms);
-    std::fflush(stdout);
-  }
+  const PopulationSummary s =
+      compare_on_population(count, options, [&](const PopulationInstance& in) {
+        const PrecodingProblem& p = *in.problem;
+        if (trace) {
+          print_trace(stderr, "instance " + std::to_string(in.index), p, in.s2dc, in.diagnostics);
+          std::fprintf(stderr, "  direct: F %.4f (%s)\n", in.direct.evaluation.objective,
+                       in.direct.message.c_str());
+        }
+        std::printf("| %d | %d | %d | %d | %d | %.4f | %.4f | %.4f | %.1f | %.1f |\n", in.index,
+                    p.uavs(), p.antennas, p.served_count(), p.eves(), in.s2dc.evaluation.objective,
+                    in.direct.evaluation.objective, in.mrt.evaluation.objective, in.s2dc.solve_ms,
+                    in.direct.solve_ms);
+        std::fflush(stdout);
+      });
   std::printf(
       "\npopulation of %d: S2DC >= MRT on %d, >= direct on %d; F ratio to direct mean %.3f, "
       "worst %.3f; median ms S2DC %.1f, direct %.1f\n",
-      count, ge_mrt, ge_direct, sum_ratio / count, worst, median(ms_s2dc), median(ms_direct));
+      s.count, s.s2dc_ge_mrt, s.s2dc_ge_direct, s.mean_ratio_direct, s.worst_ratio_direct,
+      s.median_ms_s2dc, s.median_ms_direct);
   return 0;
 }
 
@@ -173,7 +164,7 @@ int main(int argc, char** argv) {
   std::string s2dc_overrides;
   app.add_option(
       "--s2dc", s2dc_overrides,
-      "S2DC option overrides, KEY=VALUE,... (max_iterations, probe_iterations, "
+      "S2DC option overrides, KEY=VALUE,... (max_iterations, probe_iterations, finalists, "
       "ipopt_max_iterations, ipopt_tolerance, polish, polish_max_iterations, "
       "extrapolate, penalty_initial, penalty_growth, penalty_max, relaxed_phase, tolerance)");
   int population = 0;

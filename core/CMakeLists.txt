@@ -19,6 +19,7 @@ add_library(hetuav_core
   src/actor.cpp
   src/worker_pool.cpp
   src/random_problem.cpp
+  src/population.cpp
   src/s2dc.cpp
   src/zf.cpp
   src/direct.cpp

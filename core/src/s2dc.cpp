@@ -203,9 +203,16 @@ void sanitise_common(const PrecodingProblem& np, Iterate& it, Evaluation& ev) {
   if (changed) ev = evaluate_gains(np, gains_of_iterate(np, it));
 }
 
+// `trial`, when given, is the start before its common streams were repaired or switched off
+// (a common stream whose secrecy is negative breaks Rc_i >= Rc_e): the first step is solved
+// from it, its common rows infeasible at the start (Ipopt starts infeasible), and kept only if
+// it ends feasible and at least as good as `it`. Otherwise the
+// iterations go on from `it`. This lets a common stream turn toward a direction where it has
+// positive secrecy instead of being lost at the start (it never turns on again).
 StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& np, Iterate it,
                        const S2dcOptions& o, std::optional<Clock::time_point> deadline,
-                       std::string name, int max_iterations, double mu0) {
+                       std::string name, int max_iterations, double mu0,
+                       const Iterate* trial = nullptr) {
   const auto t_start = Clock::now();
   StartOutcome out;
   out.trace.start = std::move(name);
@@ -226,6 +233,19 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
   out.trace.objective.push_back(ev.objective);
   record(it);
   double mu = mu0;
+  // The common-stream trial (see above): used where `it` lost (most of) a common stream.
+  Iterate trial_it;
+  Evaluation trial_ev;
+  bool use_trial = false;
+  if (trial) {
+    for (std::size_t k = 0; k < it.size(); ++k)
+      use_trial = use_trial || (!np.served[k].empty() && (*trial)[k][0].squaredNorm() > 1e-10 &&
+                                it[k][0].squaredNorm() < 0.5 * (*trial)[k][0].squaredNorm());
+    if (use_trial) {
+      trial_it = *trial;
+      trial_ev = evaluate_gains(np, gains_of_iterate(np, trial_it));
+    }
+  }
   // The relaxed phase (mu = 0) ends when its steps stall (a small gain or a rejected step) with
   // the iterate not yet rank one: from then on the penalty enforces rank one.
   auto end_relaxed_phase = [&](bool rank_ok) {
@@ -249,18 +269,25 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       out.trace.stop_reason = "deadline";
       break;
     }
-    StepInputs in{&np, &it, &ev, mu, {}, {}};
+    const Iterate& from = use_trial ? trial_it : it;
+    const Evaluation& from_ev = use_trial ? trial_ev : ev;
+    // A failed trial is retried from `it` without using up a step.
+    auto drop_trial = [&]() {
+      use_trial = false;
+      --l;
+    };
+    StepInputs in{&np, &from, &from_ev, mu, {}, {}};
     for (std::size_t k = 0; k < it.size(); ++k) {
-      in.common_on.push_back(!np.served[k].empty() && it[k][0].squaredNorm() > 0.0);
+      in.common_on.push_back(!np.served[k].empty() && from[k][0].squaredNorm() > 0.0);
       std::vector<bool> on;
       for (std::size_t j = 0; j < np.served[k].size(); ++j) {
-        const double eve_max = ev.max_eve_private_rate(static_cast<int>(k), j);
+        const double eve_max = from_ev.max_eve_private_rate(static_cast<int>(k), j);
         // A clipped private term contributes its tight minorant 0, except when F is already 0:
         // then the unclipped rate (a looser minorant) lets the step climb out of the flat
         // region, and the true objective cannot fall below 0.
-        on.push_back(escape || ev.objective <= 0.0 ||
-                     ev.gts[static_cast<std::size_t>(np.served[k][j])].private_rate - eve_max >=
-                         0.0);
+        on.push_back(
+            escape || from_ev.objective <= 0.0 ||
+            from_ev.gts[static_cast<std::size_t>(np.served[k][j])].private_rate - eve_max >= 0.0);
       }
       in.priv_on.push_back(std::move(on));
     }
@@ -284,11 +311,15 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       break;
     }
     if (res.x.empty()) {
+      if (use_trial) {
+        drop_trial();
+        continue;
+      }
       out.trace.stop_reason = std::string("solver failed: ") + nlp::to_string(res.status);
       break;
     }
     // Candidate iterate: the solver's blocks, projected into the budget.
-    Iterate next = it;
+    Iterate next = from;
     for (std::size_t k = 0; k < it.size(); ++k) {
       for (std::size_t s = 0; s < sg.block[k].size(); ++s) {
         const int b = sg.block[k][s];
@@ -305,6 +336,10 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     if (!(after >= before - slack) || next_ev.common_violation > 1e-7) {
       ++out.trace.rejected_steps;
       out.trace.penalised_after.push_back(after);
+      if (use_trial) {
+        drop_trial();
+        continue;
+      }
       if (!escape && any_clipped()) {
         escape = true;  // retry this step with the unclipped minorant
         continue;
@@ -316,6 +351,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     }
     const bool was_escape = escape;
     escape = false;
+    use_trial = false;
     out.trace.penalised_after.push_back(after);
     double best_after = after;
     if (o.extrapolate) {
@@ -323,10 +359,10 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       // t = 2, 4, 8, ... (factors keep W PSD; power projected) while the true penalised
       // objective improves and the common-secrecy constraint holds.
       for (double t = 2.0; t <= 64.0; t *= 2.0) {
-        Iterate cand = it;
+        Iterate cand = from;
         for (std::size_t k = 0; k < it.size(); ++k) {
           for (std::size_t s = 0; s < it[k].size(); ++s)
-            cand[k][s] = it[k][s] + t * (next[k][s] - it[k][s]);
+            cand[k][s] = from[k][s] + t * (next[k][s] - from[k][s]);
           project_power(cand[k]);
         }
         Evaluation cev = evaluate_gains(np, gains_of_iterate(np, cand));
@@ -388,6 +424,7 @@ void S2dcOptions::validate() const {
   if (!(mrt_common_fraction >= 0.0 && mrt_common_fraction < 1.0))
     throw std::invalid_argument("mrt_common_fraction must be in [0, 1)");
   if (probe_iterations < 1) throw std::invalid_argument("probe_iterations must be >= 1");
+  if (finalists < 1) throw std::invalid_argument("finalists must be >= 1");
   if (polish_max_iterations < 1) throw std::invalid_argument("polish_max_iterations must be >= 1");
   if (ipopt_max_iterations < 1) throw std::invalid_argument("ipopt_max_iterations must be >= 1");
   if (!(ipopt_tolerance > 0.0)) throw std::invalid_argument("ipopt_tolerance must be > 0");
@@ -452,8 +489,8 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
       standard_starts(problem, warm_start, options_.use_slnr_start, options_.use_mrt_starts,
                       options_.mrt_common_fraction);
 
-  // Stage 1: every start gets a few DC iterations; stage 2: the best continues to the budget;
-  // stage 3: the exact direct NLP polishes the best rank-one answer.
+  // Stage 1: every start gets a few DC iterations; stage 2: the most promising continue to the
+  // budget; stage 3: the exact direct NLP polishes the best rank-one answer.
   bool deadline_hit = false;
   const int probe = std::min(options_.probe_iterations, options_.max_iterations);
   std::vector<StartOutcome> outcomes;
@@ -465,9 +502,11 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     Precoders sp = s.precoders;
     Evaluation sev = evaluate(problem, sp);
     repair_common(problem, sp, sev);
+    // The unrepaired start is the common-stream trial of the first step (see run_start).
+    const Iterate trial = iterate_from(problem, s.precoders, problem.antennas);
     StartOutcome o =
         run_start(problem, np, iterate_from(problem, sp, problem.antennas), options_, deadline,
-                  s.name, probe, options_.relaxed_phase ? 0.0 : options_.penalty_initial);
+                  s.name, probe, options_.relaxed_phase ? 0.0 : options_.penalty_initial, &trial);
     deadline_hit = o.hit_deadline;
     // The start itself is a candidate too (the answer is never worse than where it began).
     Evaluation ev0 = evaluate(problem, s.precoders);
@@ -480,9 +519,24 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     outcomes.push_back(std::move(o));
     if (outcomes[i].best_ev.objective > outcomes[best].best_ev.objective) best = i;
   }
-  StartOutcome& o = outcomes[best];
-  const int remaining = options_.max_iterations - o.iterations;
-  if (!deadline_hit && !o.converged && remaining > 0) {
+  // Stage 2: the `finalists` most promising starts continue. Promise is the better of the best
+  // rank-one F so far and the SDR iterate's F: a start whose streams are still of higher rank
+  // (a common stream serving several GTs) can climb well above its rank-one recovery.
+  auto promise = [](const StartOutcome& so) {
+    return std::max(so.best_ev.objective,
+                    so.trace.objective.empty() ? 0.0 : so.trace.objective.back());
+  };
+  std::vector<std::size_t> order(outcomes.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return promise(outcomes[a]) > promise(outcomes[b]);
+  });
+  const std::size_t finalists =
+      std::min(order.size(), static_cast<std::size_t>(options_.finalists));
+  for (std::size_t f = 0; f < finalists && !deadline_hit; ++f) {
+    StartOutcome& o = outcomes[order[f]];
+    const int remaining = options_.max_iterations - o.iterations;
+    if (o.converged || remaining <= 0) continue;
     // o.mu is already the weight of the next step (run_start grows it after every step).
     StartOutcome more =
         run_start(problem, np, o.it, options_, deadline, o.trace.start, remaining, o.mu);
@@ -508,6 +562,9 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
       o.best_residual = more.best_residual;
     }
   }
+  for (std::size_t i = 0; i < outcomes.size(); ++i)
+    if (outcomes[i].best_ev.objective > outcomes[best].best_ev.objective) best = i;
+  StartOutcome& o = outcomes[best];
   r.precoders = o.best;
   r.evaluation = o.best_ev;
   r.rank_one_residual = o.best_residual;

@@ -9,6 +9,7 @@
 
 #include "hetuav/baselines.hpp"
 #include "hetuav/codebook.hpp"
+#include "hetuav/population.hpp"
 #include "hetuav/random.hpp"
 #include "hetuav/random_problem.hpp"
 #include "hetuav/s2dc.hpp"
@@ -346,33 +347,26 @@ namespace {
 TEST(S2dc, PopulationAgainstMatchedFilterAndDirectNlp) {
   const int count =
       std::getenv("HETUAV_POPULATION") ? std::atoi(std::getenv("HETUAV_POPULATION")) : 20;
-  hetuav::S2dcPrecoder s2dc;
-  hetuav::DirectPrecoder direct;
-  int ge_mrt = 0, ge_direct = 0;
-  double sum_ratio_mrt = 0, sum_ratio_direct = 0, worst_direct = 1e9;
-  for (int t = 0; t < count; ++t) {
-    const auto prob = hetuav::random_precoding_problem(7000 + t);
-    const double fs = s2dc.precode(prob, nullptr).evaluation.objective;
-    const double fm = hetuav::MrtPrecoder().precode(prob, nullptr).evaluation.objective;
-    const double fd = direct.precode(prob, nullptr).evaluation.objective;
-    const double tol = 1e-6 * std::max(1.0, fd);
-    ge_mrt += fs >= fm - tol;
-    ge_direct += fs >= fd - tol;
-    if (std::getenv("HETUAV_POPULATION_VERBOSE"))
-      std::printf("  instance %d: K=%d M=%d served=%d s2dc %.4f direct %.4f mrt %.4f\n", t,
-                  prob.uavs(), prob.antennas, prob.served_count(), fs, fd, fm);
-    const double rd = fd > 1e-9 ? fs / fd : 1.0;
-    sum_ratio_direct += rd;
-    sum_ratio_mrt += fm > 1e-9 ? fs / fm : 1.0;
-    worst_direct = std::min(worst_direct, rd);
-  }
+  const bool verbose = std::getenv("HETUAV_POPULATION_VERBOSE") != nullptr;
+  const hetuav::PopulationSummary s = hetuav::compare_on_population(
+      count, hetuav::S2dcOptions{}, [&](const hetuav::PopulationInstance& in) {
+        if (verbose)
+          std::printf("  instance %d: K=%d M=%d served=%d s2dc %.4f direct %.4f mrt %.4f\n",
+                      in.index, in.problem->uavs(), in.problem->antennas,
+                      in.problem->served_count(), in.s2dc.evaluation.objective,
+                      in.direct.evaluation.objective, in.mrt.evaluation.objective);
+      });
   std::printf(
       "population of %d: S2DC >= MRT on %d, >= direct on %d; mean F ratio to MRT %.3f, "
       "to direct %.3f, worst to direct %.3f\n",
-      count, ge_mrt, ge_direct, sum_ratio_mrt / count, sum_ratio_direct / count, worst_direct);
-  EXPECT_GE(ge_mrt, 0.95 * count);
-  // The issue's second criterion (S2DC >= direct NLP on 80 %) is NOT met yet: see the note on
-  // issue 3 and `hetuav-bench --population`. It is reported above, not asserted.
+      s.count, s.s2dc_ge_mrt, s.s2dc_ge_direct, s.mean_ratio_mrt, s.mean_ratio_direct,
+      s.worst_ratio_direct);
+  EXPECT_GE(s.s2dc_ge_mrt, 0.95 * count);
+  // The issue asks >= direct on 80 % of 200 instances (`hetuav-bench --population 200`, in the
+  // README); these 20 give 16. The floor here is 75 %: one instance of slack for rounding
+  // differences between machines, while a regression of the start selection (8 of 20 with one
+  // finalist ranked by its rank-one F) fails it.
+  EXPECT_GE(s.s2dc_ge_direct, 0.75 * count);
 }
 
 }  // namespace

@@ -25,8 +25,9 @@
 // - Acceleration: tangent steps shrink Eve leakage by a bounded factor per step, so plain DC
 //   creeps; after each step the move is extrapolated (factor 2..64) while the true penalised
 //   objective improves.
-// - Stages: every start gets `probe_iterations` DC iterations, the best continues to
-//   `max_iterations`, then (optionally) the exact direct NLP polishes the rank-one answer.
+// - Stages: every start gets `probe_iterations` DC iterations, the `finalists` most promising
+//   continue to `max_iterations`, then (optionally) the exact direct NLP polishes the best
+//   rank-one answer.
 // - Starts: SLNR and null-steering (zf) beams with the common stream off, matched filter with
 //   and without a common stream, and the caller's warm start, all scaled into the budget; the
 //   best F is kept.
@@ -55,8 +56,12 @@ struct S2dcOptions {
   /// After each accepted DC step V -> V + D, also try V + t D (t = 2, 4, ..., 64) and keep the
   /// best true penalised objective (accelerated MM: monotonicity is kept, steps are fewer).
   bool extrapolate = true;
-  /// DC iterations every start gets before only the best one continues.
+  /// DC iterations every start gets before only the finalists continue.
   int probe_iterations = 3;
+  /// Starts that continue to max_iterations after the probe, the most promising first (by the
+  /// better of their best rank-one F and their SDR iterate's F). A start with a common stream
+  /// often climbs slowly at first and ends far above the others, so one finalist is myopic.
+  int finalists = 3;
   /// Finish with the exact direct NLP over the rank-one vectors, started at the S2DC answer,
   /// kept only if it raises F (a local polish; DC steps converge linearly near the optimum).
   bool polish = true;
