@@ -114,16 +114,30 @@ def bars(summary, out):
     plt.close(fig)
 
 
+# The per-scale baselines of `scripts/train-scales --runs` (policy:scale-K-RUN).
+SWEEP_RUN_NAMES = {"scratch": "ISAC-S2DC", "masac": "MASAC-S2DC", "isac-coupled": "ISAC (coupled)",
+                   "masac-coupled": "MASAC (coupled)"}
+
+
 def sweep(dirs, out):
     data = {}
     for d in dirs:
         summary, scenario, _ = load_run(d)
         nk = len(scenario["uavs"])
+        own = "policy:" + scenario["name"]
         for r in summary["runs"]:
-            # A scenario's own policy (policy:scale-6 on scale-6) is one line across N_K.
-            m = "policy" if r["method"] == "policy:" + scenario["name"] else r["method"]
+            # A scenario's own policies (policy:scale-6, policy:scale-6-masac on scale-6) are
+            # one line each across N_K, named by the method they are.
+            m = r["method"]
+            if m == own:
+                m = "policy (LLM-HeMARL, guided)"
+            elif m.startswith(own + "-"):
+                run = m[len(own) + 1:]
+                m = "policy: " + SWEEP_RUN_NAMES.get(run, run)
+            elif m == "sca":
+                m = "sca (SCA-S2DC)"
             data.setdefault(m, {}).setdefault(nk, []).append(r)
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 5.5))
     for i, (m, by) in enumerate(sorted(data.items())):
         nks = sorted(by)
         c = COLORS[i % len(COLORS)]
@@ -135,11 +149,12 @@ def sweep(dirs, out):
     a2.set_xlabel("N_K (UAVs)")
     a1.set_ylabel("cumulative secrecy (b/s/Hz)")
     a2.set_ylabel("energy (J)")
-    a1.legend()
+    handles, labels = a1.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
     a1.grid(alpha=0.3)
     a2.grid(alpha=0.3)
     fig.suptitle("Swarm-size sweep (mean ± sd over seeds)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.16, 1, 1))
     fig.savefig(out, dpi=120)
     plt.close(fig)
 

@@ -255,6 +255,9 @@ TEST(Sim, ServiceAndLocalGiveIdenticalEpisodes) {
   o.policy = "testpol";
   o.policies_dir = HETUAV_TEST_POLICY_DIR;
   o.slots = 3;
+  // The test is about local == service, not S2DC's optimum: a small DC budget keeps each call
+  // far inside the client's 60 s timeout under the sanitizers on a loaded machine.
+  o.max_iterations = 8;
   o.progress = false;
   std::ostringstream log;
   o.out_dir = (tmp / "local").string();
