@@ -359,10 +359,13 @@ class OverloadTest(unittest.TestCase):
     the admitted ones succeed, health and metrics stay responsive."""
 
     def test_overload(self):
+        # The queued request may wait min(max-queue-wait, deadline / 2) = 30 s for the running
+        # one: a heavy S2DC under the sanitizers takes more than the 5 s of the default deadline.
         srv = Server("--solver-workers", "1", "--solver-queue", "1", "--http-threads", "16",
-                     "--max-queue-wait-ms", "60000", "--no-access-log")
+                     "--max-queue-wait-ms", "60000", "--max-deadline-ms", "60000",
+                     "--no-access-log")
         try:
-            heavy = copy.deepcopy(SMALL)  # about a second of S2DC; the wait cap is 5 s
+            heavy = copy.deepcopy(SMALL)  # about a second of S2DC in release
             heavy["channel_seed"] = 0
             results = []
             lock = threading.Lock()
