@@ -21,7 +21,6 @@
 #include "hetuav/environment.hpp"
 #include "hetuav/expert.hpp"
 #include "hetuav/population.hpp"
-#include "hetuav/random_problem.hpp"
 #include "hetuav/s2dc.hpp"
 #include "hetuav/simple_policies.hpp"
 
