@@ -331,6 +331,7 @@ TEST(S2dc, OptionsAreValidated) {
   bad([](auto& o) { o.penalty_max = 0.0; });
   bad([](auto& o) { o.deadline_ms = -1.0; });
   bad([](auto& o) { o.mrt_common_fraction = 1.0; });
+  bad([](auto& o) { o.finalists = 0; });
   EXPECT_NO_THROW(hetuav::S2dcOptions{}.validate());
 }
 
