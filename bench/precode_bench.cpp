@@ -81,6 +81,14 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.polish = v != 0.0;
     else if (key == "polish_max_iterations")
       o.polish_max_iterations = as_int();
+    else if (key == "ipopt_warm_duals")
+      o.ipopt_warm_duals = v != 0.0;
+    else if (key == "ipopt_warm_mu_init")
+      o.ipopt_warm_mu_init = v;
+    else if (key == "ipopt_mu_init")
+      o.ipopt_mu_init = v;
+    else if (key == "cholesky")  // 1: psd_form kCholesky (the default), 0: kFactor
+      o.psd_form = v != 0.0 ? hetuav::S2dcPsdForm::kCholesky : hetuav::S2dcPsdForm::kFactor;
     else if (key == "extrapolate")
       o.extrapolate = v != 0.0;
     else if (key == "penalty_initial")
@@ -111,6 +119,11 @@ void print_trace(std::FILE* out, const std::string& scenario, const PrecodingPro
                  s.start.c_str(), s.step_ipopt_iterations.size(), s.ipopt_iterations, s.ms,
                  s.final_objective, s.stop_reason.c_str(),
                  s.start == d.chosen_start ? " (chosen)" : "");
+    if (std::getenv("HETUAV_TRACE_STEPS")) {
+      for (std::size_t l = 0; l < s.step_ipopt_iterations.size(); ++l)
+        std::fprintf(out, "    %d:%s", s.step_ipopt_iterations[l], s.step_status[l].c_str());
+      std::fprintf(out, "\n");
+    }
   }
   std::fprintf(out, "  polish     %4d Ipopt its %8.1f ms  %s\n", d.polish_ipopt_iterations,
                d.polish_ms, d.polish_improved ? "improved" : "no gain");

@@ -1,5 +1,7 @@
 #include "precoding_common.hpp"
 
+#include <Eigen/QR>
+
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -89,6 +91,22 @@ double rank_residual(const Iterate& it) {
       if (tr > 1e-12) r = std::max(r, (tr - lambda_max(V)) / tr);
     }
   return r;
+}
+
+CMat cholesky_factor(const CMat& V) {
+  // V^H = Q R (Householder, any rank) gives V V^H = R^H R; L = R^H is lower triangular, and
+  // scaling each column by a unit phase (which keeps L L^H) makes its diagonal real >= 0.
+  const Eigen::Index M = V.rows();
+  CMat Vh = V.adjoint();
+  if (Vh.rows() < M) Vh.conservativeResizeLike(CMat::Zero(M, M));
+  Eigen::HouseholderQR<CMat> qr(Vh);
+  CMat L = qr.matrixQR().topRows(M).triangularView<Eigen::Upper>().toDenseMatrix().adjoint();
+  for (Eigen::Index c = 0; c < M; ++c) {
+    const double a = std::abs(L(c, c));
+    if (a > 0.0) L.col(c) *= std::conj(L(c, c)) / a;
+    L(c, c) = a;
+  }
+  return L;
 }
 
 // Rank-one recovery p = sqrt(lambda_max) v, back in watts.
@@ -277,8 +295,8 @@ Affine RsmaTerms::eve_U(int k, int e) const {
 }
 
 NlpBuilder::NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector<bool>>& variable,
-                       int columns)
-    : np_(np), columns_(columns) {
+                       int columns, nlp::BlockForm form)
+    : np_(np), columns_(columns), form_(form) {
   block_.resize(variable.size());
   for (std::size_t k = 0; k < variable.size(); ++k)
     for (bool v : variable[k]) block_[k].push_back(v ? blocks_++ : -1);
@@ -329,8 +347,8 @@ std::unique_ptr<nlp::QuadLogNlp> NlpBuilder::build(nlp::QuadLogRow objective,
     r.hi = 1.0;
     rows_.push_back(std::move(r));
   }
-  auto q =
-      std::make_unique<nlp::QuadLogNlp>(M, columns_, blocks_, static_cast<int>(scalars_.size()));
+  auto q = std::make_unique<nlp::QuadLogNlp>(M, columns_, blocks_,
+                                             static_cast<int>(scalars_.size()), form_);
   for (std::size_t v = 0; v < scalars_.size(); ++v)
     q->set_scalar_bounds(static_cast<int>(v), scalars_[v].lo, scalars_[v].hi);
   q->set_objective(std::move(objective));
@@ -339,7 +357,11 @@ std::unique_ptr<nlp::QuadLogNlp> NlpBuilder::build(nlp::QuadLogRow objective,
   std::vector<CMat> blocks(static_cast<std::size_t>(blocks_));
   for (std::size_t k = 0; k < block_.size(); ++k)
     for (std::size_t s = 0; s < block_[k].size(); ++s)
-      if (block_[k][s] >= 0) blocks[static_cast<std::size_t>(block_[k][s])] = start[k][s];
+      if (block_[k][s] >= 0) {
+        const CMat& V = start[k][s];
+        blocks[static_cast<std::size_t>(block_[k][s])] =
+            form_ == nlp::BlockForm::kCholesky ? cholesky_factor(V) : V;
+      }
   std::vector<double> x0;
   for (const auto& sc : scalars_) x0.push_back(sc.start);
   q->set_start(blocks, x0);

@@ -34,6 +34,8 @@ StreamGains gains_of_iterate(const PrecodingProblem& np, const Iterate& it);
 double penalty_sum(const Iterate& it);
 /// max over streams of (tr W - lambda_max) / tr W.
 double rank_residual(const Iterate& it);
+/// The Cholesky factor L (M x M, lower triangular, real diagonal >= 0) with L L^H = V V^H.
+CMat cholesky_factor(const CMat& V);
 /// Rank-one recovery p = sqrt(lambda_max) v, back in watts.
 Precoders recover(const PrecodingProblem& original, const Iterate& it);
 /// Scales one UAV's factors into the normalised budget sum tr(W) <= 1.
@@ -97,9 +99,10 @@ RefineResult refine_direct(const PrecodingProblem& problem, const PrecodingProbl
 /// Assembles a QuadLogNlp over stream factors: block map, scalar variables, rows.
 class NlpBuilder {
  public:
-  /// Maps stream (k, s) to a matrix block when variable[k][s]; M x columns factors.
+  /// Maps stream (k, s) to a matrix block when variable[k][s]: M x columns factors (kCholesky:
+  /// columns = M, lower triangular).
   NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector<bool>>& variable,
-             int columns);
+             int columns, nlp::BlockForm form = nlp::BlockForm::kFactor);
   int block(int k, int s) const {
     return block_[static_cast<std::size_t>(k)][static_cast<std::size_t>(s)];
   }
@@ -113,12 +116,14 @@ class NlpBuilder {
   int slack(const Affine& X, double xr, double start, bool upper);
   /// Adds kappa * (tangent of log2 X at the point where X = xl) to a row.
   void add_tangent(nlp::QuadLogRow& row, const Affine& X, double xl, double kappa) const;
-  /// Builds the NLP with `objective`, adding one power row sum tr(W) <= 1 per UAV.
+  /// Builds the NLP with `objective`, adding one power row sum tr(W) <= 1 per UAV; the blocks
+  /// start at the factors of `start` (kCholesky: at the Cholesky factors of their V V^H).
   std::unique_ptr<nlp::QuadLogNlp> build(nlp::QuadLogRow objective, const Iterate& start);
 
  private:
   const PrecodingProblem& np_;
   int columns_;
+  nlp::BlockForm form_;
   int blocks_ = 0;
   std::vector<std::vector<int>> block_;
   struct ScalarSpec {

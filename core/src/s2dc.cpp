@@ -36,6 +36,7 @@ struct StepInputs {
   double mu;
   std::vector<bool> common_on;             // per UAV
   std::vector<std::vector<bool>> priv_on;  // per UAV, per served GT
+  nlp::BlockForm form = nlp::BlockForm::kFactor;
 };
 
 // The convex surrogate of one DC step at the iterate W^l (see s2dc.hpp for the formulation).
@@ -56,7 +57,7 @@ Surrogate build_surrogate(const StepInputs& in) {
     variable[uk].assign(n + 1, n > 0);
     if (n > 0) variable[uk][0] = in.common_on[uk];
   }
-  NlpBuilder nb(np, variable, M);
+  NlpBuilder nb(np, variable, M, in.form);
   // Slack for a concave log2 X (kept exactly): y <= X / X(W^l), started at 1.
   auto log_slack = [&](const Affine& X) {
     const double xl = X.value(it);
@@ -214,6 +215,16 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
                        std::string name, int max_iterations, double mu0,
                        const Iterate* trial = nullptr) {
   const auto t_start = Clock::now();
+  const bool cholesky = o.psd_form == S2dcPsdForm::kCholesky;
+  const nlp::BlockForm form = cholesky ? nlp::BlockForm::kCholesky : nlp::BlockForm::kFactor;
+  // In the Cholesky form iterates are kept as canonical Cholesky factors, the solver's own
+  // variables, so a step's move D = L^{l+1} - L^l (extrapolated below) is a move in one gauge.
+  auto canonical = [&](Iterate& x) {
+    if (!cholesky) return;
+    for (auto& u : x)
+      for (CMat& V : u) V = cholesky_factor(V);
+  };
+  canonical(it);
   StartOutcome out;
   out.trace.start = std::move(name);
   // Rank-one recovery of an accepted iterate: the precoders one would transmit.
@@ -243,6 +254,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
                                 it[k][0].squaredNorm() < 0.5 * (*trial)[k][0].squaredNorm());
     if (use_trial) {
       trial_it = *trial;
+      canonical(trial_it);
       trial_ev = evaluate_gains(np, gains_of_iterate(np, trial_it));
     }
   }
@@ -263,6 +275,10 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
         if (ev.gts[static_cast<std::size_t>(np.served[k][j])].private_secrecy <= 0.0) return true;
     return false;
   };
+  // The previous step's multipliers and the stream flags its surrogate was built with: the next
+  // surrogate with the same flags has the same layout, and its solve starts from them.
+  std::optional<nlp::Multipliers> duals;
+  std::vector<std::vector<bool>> duals_flags;
   for (int l = 0; l < max_iterations; ++l) {
     if (deadline && Clock::now() >= *deadline) {
       out.hit_deadline = true;
@@ -276,7 +292,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       use_trial = false;
       --l;
     };
-    StepInputs in{&np, &from, &from_ev, mu, {}, {}};
+    StepInputs in{&np, &from, &from_ev, mu, {}, {}, form};
     for (std::size_t k = 0; k < it.size(); ++k) {
       in.common_on.push_back(!np.served[k].empty() && from[k][0].squaredNorm() > 0.0);
       std::vector<bool> on;
@@ -291,10 +307,16 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       }
       in.priv_on.push_back(std::move(on));
     }
+    std::vector<std::vector<bool>> flags = in.priv_on;
+    flags.push_back(in.common_on);
     Surrogate sg = build_surrogate(in);
     nlp::SolverOptions so;
     so.tol = o.ipopt_tolerance;
     so.mu_init = o.ipopt_mu_init;
+    if (o.ipopt_warm_duals && duals && flags == duals_flags) {
+      so.warm_multipliers = duals;
+      so.mu_init = o.ipopt_warm_mu_init;
+    }
     so.acceptable_tol = std::max(o.ipopt_tolerance, 1e-6);
     so.max_iter = o.ipopt_max_iterations;
     so.deadline = deadline;
@@ -303,6 +325,10 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     const double surrogate_start = sg.nlp->f(x0.data());
     const nlp::SolveResult res = nlp::solve(*sg.nlp, so);
     out.trace.ipopt_iterations += res.iterations;
+    if (!res.x.empty()) {
+      duals = res.multipliers;
+      duals_flags = std::move(flags);
+    }
     out.trace.step_ipopt_iterations.push_back(res.iterations);
     out.trace.step_status.push_back(nlp::to_string(res.status));
     if (res.status == nlp::SolveStatus::kTimeLimit) {
@@ -379,6 +405,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     const double gain =
         std::max(best_after - before, was_escape || ev.objective <= 0.0 ? surrogate_gain : 0.0);
     it = std::move(next);
+    canonical(it);
     ev = std::move(next_ev);
     sanitise_common(np, it, ev);
     out.trace.objective.push_back(ev.objective);
@@ -429,6 +456,7 @@ void S2dcOptions::validate() const {
   if (ipopt_max_iterations < 1) throw std::invalid_argument("ipopt_max_iterations must be >= 1");
   if (!(ipopt_tolerance > 0.0)) throw std::invalid_argument("ipopt_tolerance must be > 0");
   if (!(ipopt_mu_init > 0.0)) throw std::invalid_argument("ipopt_mu_init must be > 0");
+  if (!(ipopt_warm_mu_init > 0.0)) throw std::invalid_argument("ipopt_warm_mu_init must be > 0");
 }
 
 Precoders slnr_beams(const PrecodingProblem& problem) {

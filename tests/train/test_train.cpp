@@ -459,8 +459,14 @@ TEST(Learning, DistillationImitatesTheExpert) {
   SacAgent agent(cfg);
   std::mt19937_64 rng(2);
   const double before = agent.update(buf.sample(64, rng), 1.0, false).agreement;
+  // Agreement is measured per batch of 64; the mean over the last 50 updates is the figure
+  // (one batch alone moved by +-0.05 between machines with the same seeds).
   double after = 0.0;
-  for (int u = 0; u < 400; ++u) after = agent.update(buf.sample(64, rng), 1.0, false).agreement;
+  constexpr int kUpdates = 400, kMeasured = 50;
+  for (int u = 0; u < kUpdates; ++u) {
+    const double a = agent.update(buf.sample(64, rng), 1.0, false).agreement;
+    if (u >= kUpdates - kMeasured) after += a / kMeasured;
+  }
   std::printf("agreement with the expert: %.2f -> %.2f\n", before, after);
   EXPECT_GE(after, 0.8);
 }

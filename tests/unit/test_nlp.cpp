@@ -1,10 +1,12 @@
 // The quad-log NLP's exact derivatives against central finite differences.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 
 #include "hetuav/random.hpp"
 #include "nlp/quad_log_nlp.hpp"
+#include "precoding_common.hpp"
 
 namespace {
 
@@ -115,6 +117,107 @@ TEST(QuadLogNlp, DerivativesMatchFiniteDifferences) {
       EXPECT_NEAR(H[j][i], fd, 1e-5 * std::max(1.0, std::abs(fd))) << "H" << j << "," << i;
     }
   }
+}
+
+// min tr(G W) over PSD W with tr W = 1 is lambda_min(G) (closed form), at W = u u^H.
+constexpr double kEigTol = 1e-6;
+
+struct EigProblem {
+  QuadLogNlp q;
+  CMat G;
+};
+
+EigProblem min_eigen_problem(hetuav::Rng& rng, int M, hetuav::nlp::BlockForm form) {
+  EigProblem p{QuadLogNlp(M, M, 1, 0, form), random_hermitian(rng, M)};
+  QuadLogRow f;
+  f.quad.emplace_back(0, p.G);
+  p.q.set_objective(f);
+  QuadLogRow trace;
+  trace.quad.emplace_back(0, CMat::Identity(M, M));
+  trace.lo = trace.hi = 1.0;
+  p.q.add_row(trace);
+  p.q.finalize();
+  CMat V(M, M);
+  for (int i = 0; i < M; ++i)
+    for (int j = 0; j < M; ++j) V(i, j) = {rng.normal(), rng.normal()};
+  p.q.set_start(
+      {form == hetuav::nlp::BlockForm::kCholesky ? hetuav::detail::cholesky_factor(V) : V}, {});
+  return p;
+}
+
+TEST(QuadLogNlp, CholeskyAndFullFactorsReachTheMinimumEigenvalue) {
+  using hetuav::nlp::BlockForm;
+  hetuav::Rng rng(7);
+  for (int M = 1; M <= 4; ++M)
+    for (BlockForm form : {BlockForm::kFactor, BlockForm::kCholesky}) {
+      EigProblem p = min_eigen_problem(rng, M, form);
+      hetuav::nlp::SolverOptions so;
+      so.warm_start = false;
+      const auto r = hetuav::nlp::solve(p.q, so);
+      ASSERT_FALSE(r.x.empty()) << "M " << M << ": " << r.message;
+      const double lmin = Eigen::SelfAdjointEigenSolver<CMat>(p.G).eigenvalues()[0];
+      EXPECT_NEAR(r.objective, lmin, kEigTol * std::max(1.0, std::abs(lmin))) << "M " << M;
+      if (form == BlockForm::kCholesky) {
+        const CMat L = p.q.block_value(r.x.data(), 0);
+        for (int i = 0; i < M; ++i) {
+          EXPECT_EQ(L(i, i).imag(), 0.0);
+          EXPECT_GE(L(i, i).real(), 0.0);
+          for (int j = i + 1; j < M; ++j) EXPECT_EQ(L(i, j), std::complex<double>(0.0)) << i << j;
+        }
+      }
+    }
+}
+
+TEST(Nlp, WarmMultipliersRestartAtTheSolution) {
+  hetuav::Rng rng(11);
+  EigProblem p = min_eigen_problem(rng, 3, hetuav::nlp::BlockForm::kCholesky);
+  hetuav::nlp::SolverOptions so;
+  so.warm_start = false;
+  const auto cold = hetuav::nlp::solve(p.q, so);
+  ASSERT_EQ(cold.multipliers.lambda.size(), 1u);
+  ASSERT_EQ(cold.multipliers.z_lo.size(), static_cast<std::size_t>(p.q.n()));
+  // Lagrangian tr(G W) + lambda (tr W - 1): stationary at lambda = -lambda_min(G).
+  const double lmin = Eigen::SelfAdjointEigenSolver<CMat>(p.G).eigenvalues()[0];
+  EXPECT_NEAR(cold.multipliers.lambda[0], -lmin, kEigTol * std::max(1.0, std::abs(lmin)));
+  // From the solution and its multipliers with a small barrier, Ipopt is done at once (from the
+  // solution alone it needs a step to find the multipliers).
+  p.q.set_start_vector(cold.x);
+  so.warm_start = true;
+  so.warm_multipliers = cold.multipliers;
+  so.mu_init = 1e-9;
+  const auto warm = hetuav::nlp::solve(p.q, so);
+  EXPECT_NEAR(warm.objective, cold.objective, kEigTol);
+  EXPECT_EQ(warm.iterations, 0);
+  // Multipliers of another size are ignored: a normal solve to the same optimum.
+  so.warm_multipliers->lambda.push_back(0.0);
+  so.mu_init = 0.1;
+  const auto other = hetuav::nlp::solve(p.q, so);
+  EXPECT_NEAR(other.objective, cold.objective, kEigTol);
+}
+
+TEST(PrecodingCommon, CholeskyFactorKeepsTheGramMatrix) {
+  hetuav::Rng rng(3);
+  for (int M = 1; M <= 4; ++M)
+    for (int C : {1, M}) {
+      for (int rank_one = 0; rank_one < 2; ++rank_one) {
+        CMat V(M, C);
+        for (int i = 0; i < M; ++i)
+          for (int j = 0; j < C; ++j) V(i, j) = {rng.normal(), rng.normal()};
+        if (rank_one && C > 1)
+          for (int j = 1; j < C; ++j) V.col(j) = (0.5 * j) * V.col(0);
+        const CMat L = hetuav::detail::cholesky_factor(V);
+        ASSERT_EQ(L.rows(), M);
+        ASSERT_EQ(L.cols(), M);
+        const CMat W = V * V.adjoint();
+        EXPECT_LE((L * L.adjoint() - W).norm(), 1e-12 * W.norm()) << "M " << M << " C " << C;
+        for (int i = 0; i < M; ++i) {
+          EXPECT_EQ(L(i, i).imag(), 0.0);
+          EXPECT_GE(L(i, i).real(), 0.0);
+          for (int j = i + 1; j < M; ++j) EXPECT_EQ(L(i, j), std::complex<double>(0.0));
+        }
+      }
+    }
+  EXPECT_EQ(hetuav::detail::cholesky_factor(CMat::Zero(2, 2)).norm(), 0.0);
 }
 
 }  // namespace

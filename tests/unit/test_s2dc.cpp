@@ -116,7 +116,7 @@ TEST(S2dc, PenalisedObjectiveNeverDecreasesAndBeatsMatchedFilter) {
   o.max_iterations = 10;
   hetuav::S2dcPrecoder s2dc(o);
   hetuav::MrtPrecoder mrt;
-  int steps = 0, rejected = 0;
+  int steps = 0, rejected = 0, converged = 0;
   for (std::uint64_t t = 0; t < 12; ++t) {
     const auto prob = random_problem(500 + t);
     hetuav::S2dcDiagnostics d;
@@ -137,7 +137,12 @@ TEST(S2dc, PenalisedObjectiveNeverDecreasesAndBeatsMatchedFilter) {
     EXPECT_TRUE(r.evaluation.power_ok(1e-9));
     EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6))
         << "instance " << t << " violation " << r.evaluation.common_violation;
-    EXPECT_LE(r.rank_one_residual, kRankTol) << "instance " << t;
+    // MODEL.md: rank one at convergence (an answer cut off by the iteration budget may come
+    // from an iterate of higher rank whose rank-one recovery was the best so far).
+    if (r.status == hetuav::PrecodeStatus::kConverged) {
+      ++converged;
+      EXPECT_LE(r.rank_one_residual, kRankTol) << "instance " << t << ": " << r.message;
+    }
     ASSERT_FALSE(r.trace.empty());
     // The trace holds F of the rank-one precoders of every accepted iterate; the answer is the
     // best of them.
@@ -145,6 +150,8 @@ TEST(S2dc, PenalisedObjectiveNeverDecreasesAndBeatsMatchedFilter) {
   }
   EXPECT_GT(steps, 20);
   EXPECT_LE(rejected * 10, steps) << rejected << " of " << steps << " DC steps decreased";
+  // Most answers here stop at the 10-iteration budget; the check must still have run.
+  EXPECT_GE(converged, 3) << "the rank-one check ran on too few instances";
 }
 
 // The penalty schedule of s2dc.hpp: mu = 0 (plain SDR-DC) until those steps stall, then
@@ -158,6 +165,11 @@ TEST(S2dc, PenaltyStartsWhenTheRelaxedPhaseStalls) {
     // relaxed phase alone would converge; a residual target below rounding makes every stall
     // switch the penalty on.
     o.rank_tolerance = 1e-30;
+    // The schedule is the point, not the answer: one finalist, a short budget and no polish
+    // keep this test short under the sanitizers (the full default run took ~10 min there).
+    o.finalists = 1;
+    o.max_iterations = 12;
+    o.polish = false;
     hetuav::S2dcPrecoder s2dc(o);
     int switched = 0;
     for (std::uint64_t t = 0; t < 5; ++t) {

@@ -2,10 +2,14 @@
 // exact rank-one penalty), solving all UAVs jointly; each convex step is solved by Ipopt.
 //
 // Formulation (noise-normalised: h' = h sqrt(Pmax_k) / sigma, W' = W / Pmax_k, tr-budget 1):
-// - PSD constraint: every stream matrix is given to Ipopt as a factor W = V V^H with V a full
-//   complex M x M matrix (2 M^2 real variables), so W is PSD by construction and any rank is
-//   reachable, for any M. The convex step in W becomes a smooth problem in V whose KKT points
-//   with V of full rank are KKT points of the convex step (Burer-Monteiro).
+// - PSD constraint: every stream matrix is given to Ipopt as its Cholesky factor W = L L^H, L
+//   complex M x M lower triangular with a real diagonal >= 0 (M^2 real variables; the entries
+//   above the diagonal and the diagonal's imaginary parts are fixed at 0), so W is PSD by
+//   construction and any rank is reachable, for any M. The convex step in W becomes a smooth
+//   problem in L; the map L -> W is one to one on positive definite W, so the problem has no
+//   gauge directions (a full factor V has one: V Q for any unitary Q gives the same W, making
+//   every Hessian singular; `psd_form = kFactor` keeps that form for comparison: it needs
+//   about twice the Ipopt time for a lower F). Iterates are kept as canonical Cholesky factors.
 // - DC: GT rates keep log(S + N) and replace log(N) by its tangent; Eve rates replace log(S + N)
 //   by its tangent and keep -log(N). Each concave log(affine) gets a slack y <= affine(W), y >= 1.
 // - Epigraph: phi <= Sc_k / |I_k| + Rp_i^lb - sigma_ki for every served GT, c_k <= Rc_i^lb -
@@ -39,6 +43,10 @@
 
 namespace hetuav {
 
+/// How a convex step's PSD matrices reach Ipopt: W = V V^H with V a full M x M factor
+/// (kFactor), or W = L L^H with L lower triangular with a real diagonal >= 0 (kCholesky).
+enum class S2dcPsdForm { kFactor, kCholesky };
+
 struct S2dcOptions {
   int max_iterations = 30;       ///< DC iterations per start
   double tolerance = 1e-4;       ///< stop when the relative improvement of F is below this
@@ -66,12 +74,18 @@ struct S2dcOptions {
   /// kept only if it raises F (a local polish; DC steps converge linearly near the optimum).
   bool polish = true;
   int polish_max_iterations = 300;
+  /// How each convex step's PSD matrices are given to Ipopt (see the header comment).
+  S2dcPsdForm psd_form = S2dcPsdForm::kCholesky;
   bool use_slnr_start = true;
   bool use_mrt_starts = true;
   int ipopt_max_iterations = 60;  ///< per convex step (a step that needs more is discarded)
   double ipopt_tolerance = 1e-6;  ///< Ipopt tol per step (the monotone safeguard rejects bad steps)
   /// Ipopt's initial barrier parameter: each step starts at a feasible point near its optimum.
   double ipopt_mu_init = 1e-3;
+  /// Start each step's solve from the previous step's multipliers when the surrogate has the
+  /// same layout (same streams on), with Ipopt's barrier at ipopt_warm_mu_init.
+  bool ipopt_warm_duals = true;
+  double ipopt_warm_mu_init = 1e-5;
   void validate() const;  ///< throws std::invalid_argument naming the bad field
 };
 

@@ -99,11 +99,25 @@ class Adapter final : public Ipopt::TNLP {
     nlp_.bounds(xl, xu, gl, gu);
     return true;
   }
-  bool get_starting_point(Index, bool init_x, Number* x, bool init_z, Number*, Number*, Index,
-                          bool init_lambda, Number*) override {
-    if (init_z || init_lambda) return false;  // primal warm start only
+  bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_lo, Number* z_hi,
+                          Index m, bool init_lambda, Number* lambda) override {
+    const auto& w = options_.warm_multipliers;
+    if (init_z || init_lambda) {
+      if (!w || !warm_sizes_match(n, m)) return false;
+      if (init_z) {
+        std::copy(w->z_lo.begin(), w->z_lo.end(), z_lo);
+        std::copy(w->z_hi.begin(), w->z_hi.end(), z_hi);
+      }
+      if (init_lambda) std::copy(w->lambda.begin(), w->lambda.end(), lambda);
+    }
     if (init_x) nlp_.start(x);
     return true;
+  }
+  bool warm_sizes_match(Index n, Index m) const {
+    const auto& w = options_.warm_multipliers;
+    return w && w->z_lo.size() == static_cast<std::size_t>(n) &&
+           w->z_hi.size() == static_cast<std::size_t>(n) &&
+           w->lambda.size() == static_cast<std::size_t>(m);
   }
   bool eval_f(Index, const Number* x, bool, Number& f) override {
     f = nlp_.f(x);
@@ -148,14 +162,21 @@ class Adapter final : public Ipopt::TNLP {
     }
     return true;
   }
-  void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number*,
-                         const Number*, Index, const Number*, const Number*, Number obj,
-                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+  void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number* z_lo,
+                         const Number* z_hi, Index m, const Number*, const Number* lambda,
+                         Number obj, const Ipopt::IpoptData*,
+                         Ipopt::IpoptCalculatedQuantities*) override {
     if (x) x_.assign(x, x + n);
+    if (x && z_lo && z_hi && lambda) {
+      mult_.z_lo.assign(z_lo, z_lo + n);
+      mult_.z_hi.assign(z_hi, z_hi + n);
+      mult_.lambda.assign(lambda, lambda + m);
+    }
     obj_ = obj;
   }
 
   std::vector<double> x_;
+  Multipliers mult_;
   double obj_ = 0.0;
   bool timed_out_ = false;
 
@@ -270,6 +291,15 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
     opts->SetNumericValue("bound_push", 1e-6);
     opts->SetNumericValue("bound_frac", 1e-6);
   }
+  const bool warm_duals = adapter->warm_sizes_match(nlp.n(), nlp.m());
+  opts->SetStringValue("warm_start_init_point", warm_duals ? "yes" : "no");
+  if (warm_duals) {
+    opts->SetNumericValue("warm_start_bound_push", 1e-9);
+    opts->SetNumericValue("warm_start_bound_frac", 1e-9);
+    opts->SetNumericValue("warm_start_slack_bound_push", 1e-9);
+    opts->SetNumericValue("warm_start_slack_bound_frac", 1e-9);
+    opts->SetNumericValue("warm_start_mult_bound_push", 1e-9);
+  }
   Ipopt::ApplicationReturnStatus st;
   InsideIpopt inside;
   try {
@@ -280,6 +310,7 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
   }
   result.status = map_status(st, adapter->timed_out_);
   result.x = adapter->x_;
+  result.multipliers = adapter->mult_;
   result.objective = adapter->obj_;
   if (auto stats = app->Statistics(); Ipopt::IsValid(stats))
     result.iterations = stats->IterationCount();

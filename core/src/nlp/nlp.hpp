@@ -52,6 +52,11 @@ enum class LinearSolver {
   kMumps,  ///< Debian's MUMPS (sparse multifrontal)
 };
 
+/// Ipopt's multipliers: of the lower and upper variable bounds (n each) and of the rows (m).
+struct Multipliers {
+  std::vector<double> z_lo, z_hi, lambda;
+};
+
 struct SolverOptions {
   double tol = 1e-8;                     ///< Ipopt `tol`
   double acceptable_tol = 1e-6;          ///< Ipopt `acceptable_tol`
@@ -61,6 +66,10 @@ struct SolverOptions {
   double mu_init = 0.1;                  ///< Ipopt `mu_init` (small for starts near the optimum)
   std::optional<std::chrono::steady_clock::time_point> deadline;  ///< wall-clock budget
   bool warm_start = true;  ///< start from SmoothNlp::start with small bound pushes
+  /// Also start from these multipliers (Ipopt's warm_start_init_point; used only when their
+  /// sizes match the NLP): a sequence of similar NLPs (S2DC's DC steps) then starts each solve
+  /// near its primal-dual solution, with mu_init at the level of the previous solve's barrier.
+  std::optional<Multipliers> warm_multipliers;
   LinearSolver linear_solver = LinearSolver::kAuto;
   void validate() const;
 };
@@ -69,6 +78,7 @@ struct SolveResult {
   SolveStatus status = SolveStatus::kNumericalError;
   std::vector<double> x;  ///< final primal point (filled for every status that has one)
   double objective = 0.0;
+  Multipliers multipliers;  ///< at the final point (filled with x)
   int iterations = 0;
   std::string message;
 };

@@ -41,15 +41,27 @@ std::vector<int> scalar_vars(const QuadLogRow& r) {
 }
 }  // namespace
 
-QuadLogNlp::QuadLogNlp(int antennas, int columns, int blocks, int scalars)
+QuadLogNlp::QuadLogNlp(int antennas, int columns, int blocks, int scalars, BlockForm form)
     : M_(antennas), C_(columns), blocks_(blocks), scalars_(scalars) {
   if (M_ < 1 || C_ < 1 || blocks_ < 0 || scalars_ < 0)
     throw std::invalid_argument("QuadLogNlp: bad sizes");
+  if (form == BlockForm::kCholesky && C_ != M_)
+    throw std::invalid_argument("QuadLogNlp: the Cholesky form needs columns = M");
   block_size_ = 2 * M_ * C_;
   n_ = blocks_ * block_size_ + scalars_;
   x_lo_.assign(static_cast<std::size_t>(n_), -kInf);
   x_hi_.assign(static_cast<std::size_t>(n_), kInf);
   x0_.assign(static_cast<std::size_t>(n_), 0.0);
+  if (form == BlockForm::kCholesky)
+    for (int b = 0; b < blocks_; ++b)
+      for (int c = 0; c < C_; ++c)
+        for (int m = 0; m <= c; ++m) {
+          const auto re = static_cast<std::size_t>(block_offset(b) + c * 2 * M_ + m);
+          const auto im = re + static_cast<std::size_t>(M_);
+          x_hi_[re] = m == c ? kInf : 0.0;  // above the diagonal: 0; the diagonal >= 0, real
+          x_lo_[re] = 0.0;
+          x_lo_[im] = x_hi_[im] = 0.0;
+        }
 }
 
 void QuadLogNlp::set_scalar_bounds(int v, double lo, double hi) {

@@ -9,6 +9,13 @@
 //   gradient of tr(V^H G V) is 2 G V (split into real/imag parts),
 //   its Hessian is 2 [[Re G, -Im G], [Im G, Re G]] per column (constant),
 //   the Hessian of b log2(y) is -b / (y^2 ln 2).
+//
+// Cholesky form (BlockForm::kCholesky, columns = M): every block is held lower triangular with
+// a real diagonal >= 0 (the other entries are fixed at 0, which Ipopt removes), so W = L L^H is
+// parametrised by its Cholesky factor: M^2 free reals instead of 2 M^2, and unique for W
+// positive definite. A full factor V has a rotation gauge (V and V Q give one W for every
+// unitary Q), i.e. singular directions of every Hessian, which Ipopt meets with inertia
+// corrections and short steps.
 #pragma once
 
 #include <Eigen/Core>
@@ -21,6 +28,11 @@ namespace hetuav::nlp {
 
 using CMat = Eigen::MatrixXcd;
 
+enum class BlockForm {
+  kFactor,    ///< full M x columns factors
+  kCholesky,  ///< M x M lower-triangular factors with a real diagonal >= 0
+};
+
 struct QuadLogRow {
   double constant = 0.0;
   std::vector<std::pair<int, CMat>> quad;      ///< (block, G) with G Hermitian M x M
@@ -32,7 +44,8 @@ struct QuadLogRow {
 class QuadLogNlp final : public SmoothNlp {
  public:
   /// `blocks` matrix blocks of M x columns each, followed by `scalars` scalar variables.
-  QuadLogNlp(int antennas, int columns, int blocks, int scalars);
+  QuadLogNlp(int antennas, int columns, int blocks, int scalars,
+             BlockForm form = BlockForm::kFactor);
 
   int block_offset(int b) const { return b * block_size_; }
   int scalar_index(int v) const { return blocks_ * block_size_ + v; }
