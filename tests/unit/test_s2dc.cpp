@@ -344,6 +344,9 @@ TEST(S2dc, OptionsAreValidated) {
   bad([](auto& o) { o.deadline_ms = -1.0; });
   bad([](auto& o) { o.mrt_common_fraction = 1.0; });
   bad([](auto& o) { o.finalists = 0; });
+  bad([](auto& o) { o.ipopt_mu_init = 0.0; });
+  bad([](auto& o) { o.ipopt_warm_mu_init = 0.0; });
+  bad([](auto& o) { o.ipopt_warm_mu_init = std::nan(""); });
   EXPECT_NO_THROW(hetuav::S2dcOptions{}.validate());
 }
 
