@@ -108,7 +108,8 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
   return o;
 }
 
-// One line per start and one for the polish: where an S2DC solve spends its time.
+// Two lines per start (totals; each DC step's Ipopt iterations and outcome) and one for the
+// polish: where an S2DC solve spends its time.
 void print_trace(std::FILE* out, const std::string& scenario, const PrecodingProblem& p,
                  const PrecodeReport& rep, const S2dcDiagnostics& d) {
   std::fprintf(out, "%s: K=%d served=%d eves=%d: F %.4f in %.1f ms (%s)\n", scenario.c_str(),
@@ -119,11 +120,11 @@ void print_trace(std::FILE* out, const std::string& scenario, const PrecodingPro
                  s.start.c_str(), s.step_ipopt_iterations.size(), s.ipopt_iterations, s.ms,
                  s.final_objective, s.stop_reason.c_str(),
                  s.start == d.chosen_start ? " (chosen)" : "");
-    if (std::getenv("HETUAV_TRACE_STEPS")) {
-      for (std::size_t l = 0; l < s.step_ipopt_iterations.size(); ++l)
-        std::fprintf(out, "    %d:%s", s.step_ipopt_iterations[l], s.step_status[l].c_str());
-      std::fprintf(out, "\n");
-    }
+    // Each DC step's Ipopt iterations and outcome.
+    std::fprintf(out, "   ");
+    for (std::size_t l = 0; l < s.step_ipopt_iterations.size(); ++l)
+      std::fprintf(out, " %d:%s", s.step_ipopt_iterations[l], s.step_status[l].c_str());
+    std::fprintf(out, "\n");
   }
   std::fprintf(out, "  polish     %4d Ipopt its %8.1f ms  %s\n", d.polish_ipopt_iterations,
                d.polish_ms, d.polish_improved ? "improved" : "no gain");

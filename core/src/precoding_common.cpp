@@ -1,9 +1,8 @@
 #include "precoding_common.hpp"
 
-#include <Eigen/QR>
-
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <numbers>
