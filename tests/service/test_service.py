@@ -178,7 +178,11 @@ class ServiceTest(unittest.TestCase):
             p["private"] = [[[2 * a, 2 * b] for a, b in v] for v in p["private"]]
         ev2 = self.srv.post("/v1/evaluate", big).json()
         self.assertFalse(ev2["feasible"])
-        self.assertGreater(ev2["power_violation"], 2.9)
+        # The violation is the largest relative excess over the 35 W budget (the optimum need
+        # not use the whole budget: power toward an Eve can cost secrecy).
+        used = max(u["power_w"] for u in pre["uavs"]) / 35.0
+        self.assertGreater(used, 0.0)
+        self.assertAlmostEqual(ev2["power_violation"], 4.0 * used - 1.0, delta=1e-6)
         bad = copy.deepcopy(ev_req)
         bad["precoders"][1]["private"] = []
         self.problem(self.srv.post("/v1/evaluate", bad), 400, "invalid_dimension", "/precoders/1/private")

@@ -146,8 +146,121 @@ TEST(DenseKkt, AsksForMoreWorkspaceWhenGivenTooLittle) {
   std::array<int, 20> info{};
   dk::factorise(&t.n, &nz, t.irn.data(), t.icn.data(), a.data(), &la, iw.data(), &liw, nullptr,
                 &nsteps, &maxfrt, nullptr, nullptr, nullptr, info.data());
-  EXPECT_EQ(info[0], -4);
+  EXPECT_EQ(info[0], -3) << "integer workspace";
+  EXPECT_GT(info[1], liw);
+  iw.assign(static_cast<std::size_t>(info[1]), 0);
+  liw = info[1];
+  dk::factorise(&t.n, &nz, t.irn.data(), t.icn.data(), a.data(), &la, iw.data(), &liw, nullptr,
+                &nsteps, &maxfrt, nullptr, nullptr, nullptr, info.data());
+  EXPECT_EQ(info[0], -4) << "real workspace";
   EXPECT_GT(info[1], la);
+}
+
+// Ipopt's augmented system for inequality rows, permuted at random:
+//   [H + Sx, 0, J^T; 0, Ss, -I; J, -I, -delta I]
+// with H block diagonal (2x2 blocks, indefinite) plus a few dense couplings, J sparse, the
+// slack weights Ss spread over 1e-10 .. 1e2 (tiny ones force 2x2 pivots: inactive rows).
+Eigen::MatrixXd ipopt_kkt(hetuav::Rng& rng, int nx, int m, double delta) {
+  const int n = nx + 2 * m;
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n, n);
+  for (int b = 0; b + 1 < nx; b += 2) {
+    const double p = rng.normal(), q = rng.normal(), r = rng.normal();
+    A(b, b) = p;
+    A(b + 1, b + 1) = r;
+    A(b, b + 1) = A(b + 1, b) = q;
+  }
+  for (int i = 0; i < nx; ++i) A(i, i) += std::pow(10.0, rng.uniform(-3.0, 1.0));
+  for (int c = 0; c < 3; ++c) {
+    const int i = static_cast<int>(rng.uniform() * nx), j = static_cast<int>(rng.uniform() * nx);
+    if (i != j) A(i, j) = A(j, i) = rng.normal();
+  }
+  for (int r = 0; r < m; ++r) {
+    const int s = nx + r, y = nx + m + r;
+    A(s, s) = std::pow(10.0, rng.uniform(-10.0, 2.0));
+    A(s, y) = A(y, s) = -1.0;
+    A(y, y) = -delta;
+    for (int j = 0; j < nx; ++j)
+      if (rng.uniform() < 0.15) A(y, j) = A(j, y) = rng.normal();
+    const int j = r % nx;
+    A(y, j) = A(j, y) = 1.0 + rng.uniform();
+  }
+  Eigen::PermutationMatrix<Eigen::Dynamic> P(n);
+  P.setIdentity();
+  for (int i = n - 1; i > 0; --i)
+    std::swap(P.indices()[i], P.indices()[static_cast<int>(rng.uniform() * (i + 1))]);
+  return P * A * P.transpose();
+}
+
+Factor factorise_with(Triplets& t, dk::Method method, double pivot_threshold = 0.0) {
+  Factor f = factorise(t);  // sizes the workspaces (and checks analyse)
+  int nz = static_cast<int>(t.val.size());
+  std::copy(t.val.begin(), t.val.end(), f.a.begin());
+  int la = static_cast<int>(f.a.size()), liw = static_cast<int>(f.iw.size());
+  std::array<double, 5> cntl{pivot_threshold, 0, 0, 0, 0};
+  dk::factorise_with(method, &t.n, &nz, t.irn.data(), t.icn.data(), f.a.data(), &la, f.iw.data(),
+                     &liw, cntl.data(), f.info.data());
+  return f;
+}
+
+TEST(DenseKkt, SparseFactorisationMatchesAnEigensolverOnIpoptShapedSystems) {
+  hetuav::Rng rng(11);
+  int sparse_used = 0, checked = 0;
+  for (int trial = 0; trial < 120; ++trial) {
+    const int nx = 6 + trial % 40, m = 3 + (trial * 7) % 30;
+    const Eigen::MatrixXd A = ipopt_kkt(rng, nx, m, trial % 3 == 0 ? 1e-8 : 0.0);
+    Triplets t = to_triplets(A, rng);
+    for (const double u : {0.0, 1e-4}) {
+      Factor f = factorise_with(t, dk::Method::kSparse, u);
+      ASSERT_EQ(f.info[0], 0) << "trial " << trial;
+      sparse_used += dk::method_used(f.iw.data()) == dk::Method::kSparse;
+      Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A);
+      const Eigen::VectorXd ev = es.eigenvalues();
+      EXPECT_EQ(f.info[14], (ev.array() < 0.0).count()) << "trial " << trial << " u " << u;
+      const Eigen::VectorXd b =
+          Eigen::VectorXd::NullaryExpr(A.rows(), [&] { return rng.normal(); });
+      const Eigen::VectorXd x = solve(f, t.n, b);
+      const double cond = ev.cwiseAbs().maxCoeff() / ev.cwiseAbs().minCoeff();
+      // Threshold pivoting bounds growth by 1/u per pivot, not absolutely: Ipopt refines.
+      EXPECT_LE((A * x - b).norm() / b.norm(), 1e-6 * std::max(1.0, cond / 1e6))
+          << "trial " << trial << " u " << u << " cond " << cond;
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 240);
+  EXPECT_GE(sparse_used, 230) << "the sparse factorisation gave up too often";
+}
+
+TEST(DenseKkt, SparseFactorisationUsesTwoByTwoPivotsAndFallsBackWhenSingular) {
+  // [[0, 1], [1, 0]] (+ an isolated positive node): no 1x1 pivot is acceptable.
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3, 3);
+  A(0, 1) = A(1, 0) = 1.0;
+  A(2, 2) = 2.0;
+  hetuav::Rng rng(1);
+  Triplets t = to_triplets(A, rng);
+  Factor f = factorise_with(t, dk::Method::kSparse);
+  ASSERT_EQ(f.info[0], 0);
+  EXPECT_EQ(dk::method_used(f.iw.data()), dk::Method::kSparse);
+  EXPECT_EQ(f.info[14], 1);
+  const Eigen::Vector3d b(1.0, 2.0, 3.0);
+  EXPECT_LE((A * solve(f, 3, b) - b).norm(), 1e-15);
+  // An empty row and column: the sparse factorisation hands over to Bunch-Kaufman, which
+  // reports the rank.
+  Eigen::MatrixXd B = ipopt_kkt(rng, 8, 5, 0.0);
+  B.row(3).setZero();
+  B.col(3).setZero();
+  Triplets tb = to_triplets(B, rng);
+  Factor fb = factorise_with(tb, dk::Method::kSparse);
+  EXPECT_EQ(dk::method_used(fb.iw.data()), dk::Method::kDense);
+  EXPECT_EQ(fb.info[0], 3);
+  EXPECT_EQ(fb.info[1], static_cast<int>(B.rows()) - 1);
+}
+
+TEST(DenseKkt, AutoPicksSparseForSparsePatternsAndDenseForDenseOnes) {
+  hetuav::Rng rng(2);
+  Triplets sparse = to_triplets(ipopt_kkt(rng, 40, 30, 0.0), rng);
+  EXPECT_EQ(dk::method_used(factorise(sparse).iw.data()), dk::Method::kSparse);
+  Triplets dense = to_triplets(random_kkt(rng, 30, 10, false), rng);
+  EXPECT_EQ(dk::method_used(factorise(dense).iw.data()), dk::Method::kDense);
 }
 
 // Hock-Schittkowski 71: min x1 x4 (x1 + x2 + x3) + x3, x1 x2 x3 x4 >= 25, sum x^2 = 40,

@@ -1,18 +1,28 @@
-// Dense MA27-compatible routines for Ipopt (see dense_kkt.hpp).
+// MA27-compatible routines for Ipopt: a sparse pivoting LDL^T with a dense Bunch-Kaufman
+// fallback (see dense_kkt.hpp).
 //
 // Storage inside Ipopt's arrays (sizes requested by analyse()):
 //   a[0, nz)                    the triplet values Ipopt wrote (kept intact)
-//   a[nz, nz + n*n)             the dense lower triangle, column-major, then its LDL^T factor
-//   a[nz + n*n, ... + 64 n)     LAPACK workspace
-//   iw[0] = nz, iw[1] = n, iw[2, 2 + n) the Bunch-Kaufman pivots
+//   a[nz, nz + n*n)             the matrix, then its factor: sparse: entry (i, j) at
+//                               max(i,j) + min(i,j) n, the L columns scaled in place; dense:
+//                               LAPACK's column-major lower triangle
+//   a[nz + n*n, ... + 64 n)     LAPACK workspace (sparse: a pivot's L values while it updates)
+//   iw[0] = nz, iw[1] = n, iw[2] = method (0 dense, 1 sparse), iw[3] = pivot steps T, then
+//     dense: the Bunch-Kaufman pivots (n);
+//     sparse: per step its pivot nodes (p, q; q = -1 for 1x1) (2n), the offsets of each step's
+//     neighbour list (n + 1), the lists (at most n (n - 1) / 2).
 #include "dense_kkt.hpp"
 
 #include <HSLLoader.h>
 
 #include <algorithm>
+#include <bit>
 #include <cfloat>
+#include <climits>
 #include <cmath>
+#include <cstdint>
 #include <mutex>
+#include <vector>
 
 extern "C" {
 void dsytrf_(const char* uplo, const int* n, double* a, const int* lda, int* ipiv, double* work,
@@ -26,9 +36,17 @@ namespace dense_kkt_detail {
 namespace {
 
 constexpr int kWorkPerRow = 64;  // dsytrf block size bound
-constexpr int kHeader = 2;
+constexpr int kHeader = 4;
+constexpr int kDenseMethod = 0, kSparseMethod = 1;
+/// MA27's pivot threshold u when Ipopt passes none (Ipopt's default ma27_pivtol).
+constexpr double kDefaultPivotThreshold = 1e-8;
+/// kAuto factorises sparsely when the triplets cover at most this share of the lower triangle.
+constexpr double kSparseDensity = 0.15;
+/// Rejected candidate pivots per step before the sparse factorisation gives up (bounds its cost).
+constexpr int kMaxRejectionsPerStep = 16;
 
 long long real_space(long long n, long long nz) { return nz + n * n + kWorkPerRow * n; }
+long long int_space(long long n) { return kHeader + std::max(n, 3 * n + 1 + n * (n - 1) / 2); }
 
 // Eigenvalue signs of the symmetric 2x2 block [[a, b], [b, c]]: (negative, zero) counts.
 void block_inertia(double a, double b, double c, double tiny, int& neg, int& zero) {
@@ -42,65 +60,239 @@ void block_inertia(double a, double b, double c, double tiny, int& neg, int& zer
   }
 }
 
-}  // namespace
-
-void analyse(int* n, int* nz, const int* irn, const int* icn, int*, int*, int*, int*, int* nsteps,
-             int* iflag, int*, double*, int* info, double* ops) {
-  std::fill(info, info + 20, 0);
-  const int order = *n;
-  for (int e = 0; e < *nz; ++e) {
-    if (irn[e] < 1 || irn[e] > order || icn[e] < 1 || icn[e] > order) {
-      info[0] = 1;  // out-of-range index (MA27's warning; Ipopt treats it as fatal)
-      info[1] = e + 1;
-    }
-  }
-  info[4] = static_cast<int>(real_space(order, *nz));  // NRLNEC
-  info[5] = order + kHeader;                           // NIRNEC
-  *nsteps = 1;
-  *iflag = info[0];
-  *ops = static_cast<double>(order) * order * order / 3.0;
+// Symmetric entry (i, j) of the n x n array holding the lower triangle by original index.
+inline std::size_t sym(int i, int j, int n) {
+  return i >= j ? static_cast<std::size_t>(i) + static_cast<std::size_t>(j) * n
+                : static_cast<std::size_t>(j) + static_cast<std::size_t>(i) * n;
 }
 
-void factorise(int* n, int* nz, const int* irn, const int* icn, double* a, int* la, int* iw,
-               int* liw, int*, int*, int* maxfrt, int*, int*, double*, int* info) {
-  std::fill(info, info + 20, 0);
-  const int order = *n;
-  const long long need = real_space(order, *nz);
-  if (*liw < order + kHeader) {
-    info[0] = -3;
-    info[1] = order + kHeader;
-    return;
-  }
-  if (static_cast<long long>(*la) < need) {
-    info[0] = -4;
-    info[1] = static_cast<int>(need);
-    return;
-  }
-  double* f = a + *nz;
-  const std::size_t nn = static_cast<std::size_t>(order) * static_cast<std::size_t>(order);
-  std::fill(f, f + nn, 0.0);
-  double amax = 0.0;
-  for (int e = 0; e < *nz; ++e) {
+// Sums the triplets into f (n x n, zeroed first): entry (i, j) at sym(i, j).
+void scatter(int order, int nz, const int* irn, const int* icn, const double* vals, double* f) {
+  std::fill(f, f + static_cast<std::size_t>(order) * order, 0.0);
+  for (int e = 0; e < nz; ++e) {
     const int i = irn[e] - 1, j = icn[e] - 1;
     if (i < 0 || i >= order || j < 0 || j >= order) continue;
-    const int r = std::max(i, j), c = std::min(i, j);
-    f[static_cast<std::size_t>(r) + static_cast<std::size_t>(c) * order] += a[e];
+    f[sym(i, j, order)] += vals[e];
   }
+}
+
+// Bitset rows of the elimination graph.
+class Graph {
+ public:
+  explicit Graph(int n)
+      : n_(n), words_((n + 63) / 64), bits_(static_cast<std::size_t>(n) * words_) {}
+  std::uint64_t* row(int i) { return bits_.data() + static_cast<std::size_t>(i) * words_; }
+  void set(int i, int j) { row(i)[j / 64] |= std::uint64_t{1} << (j % 64); }
+  void clear(int i, int j) { row(i)[j / 64] &= ~(std::uint64_t{1} << (j % 64)); }
+  int degree(int i) {
+    int d = 0;
+    const std::uint64_t* r = row(i);
+    for (int w = 0; w < words_; ++w) d += std::popcount(r[w]);
+    return d;
+  }
+  // Appends the members of `r` to out.
+  void members(const std::uint64_t* r, int* out, int& len) const {
+    for (int w = 0; w < words_; ++w)
+      for (std::uint64_t b = r[w]; b != 0; b &= b - 1) out[len++] = w * 64 + std::countr_zero(b);
+  }
+  void unite(int i, const std::uint64_t* r) {
+    std::uint64_t* d = row(i);
+    for (int w = 0; w < words_; ++w) d[w] |= r[w];
+  }
+  int words() const { return words_; }
+
+ private:
+  int n_, words_;
+  std::vector<std::uint64_t> bits_;
+};
+
+// Right-looking LDL^T over the pattern with pivots chosen on the fly (see dense_kkt.hpp).
+// Returns false when it finds no acceptable pivot; the caller then factorises densely.
+bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double* vals, double* f,
+                 double* scratch, int* iw, double u, int& neg) {
+  scatter(order, nz, irn, icn, vals, f);
+  auto at = [&](int i, int j) -> double& { return f[sym(i, j, order)]; };
+  Graph g(order);
+  for (int e = 0; e < nz; ++e) {
+    const int i = irn[e] - 1, j = icn[e] - 1;
+    if (i == j || i < 0 || i >= order || j < 0 || j >= order || at(i, j) == 0.0) continue;
+    g.set(i, j);
+    g.set(j, i);
+  }
+  // Minimum degree: nodes in buckets by degree (doubly linked lists, O(1) moves); the search
+  // starts at a lower bound of the least degree. rejected[i] == step: i failed this step's tests.
+  const auto un = static_cast<std::size_t>(order);
+  std::vector<int> degree(un), rejected(un, -1), head(un + 1, -1), next(un, -1), prev(un, -1);
+  auto link = [&](int i) {
+    const int d = degree[static_cast<std::size_t>(i)];
+    const int h = head[static_cast<std::size_t>(d)];
+    next[static_cast<std::size_t>(i)] = h;
+    prev[static_cast<std::size_t>(i)] = -1;
+    if (h >= 0) prev[static_cast<std::size_t>(h)] = i;
+    head[static_cast<std::size_t>(d)] = i;
+  };
+  auto unlink = [&](int i) {
+    const int p = prev[static_cast<std::size_t>(i)], q = next[static_cast<std::size_t>(i)];
+    if (p >= 0)
+      next[static_cast<std::size_t>(p)] = q;
+    else
+      head[static_cast<std::size_t>(degree[static_cast<std::size_t>(i)])] = q;
+    if (q >= 0) prev[static_cast<std::size_t>(q)] = p;
+  };
+  int min_degree = order;
+  for (int i = 0; i < order; ++i) {
+    degree[static_cast<std::size_t>(i)] = g.degree(i);
+    min_degree = std::min(min_degree, degree[static_cast<std::size_t>(i)]);
+  }
+  for (int i = order - 1; i >= 0; --i) link(i);  // lowest index first within a bucket
+  std::vector<std::uint64_t> merged(static_cast<std::size_t>(g.words()));
+  int* piv = iw + kHeader;
+  int* off = piv + 2 * order;
+  int* list = off + order + 1;
+  double* lp = scratch;
+  double* lq = scratch + order;
+  off[0] = 0;
+  int steps = 0, eliminated = 0;
+  neg = 0;
+  while (eliminated < order) {
+    int k = -1, r = -1;
+    bool two = false;
+    for (int tries = 0;; ++tries) {
+      if (tries > kMaxRejectionsPerStep) return false;
+      k = -1;
+      while (min_degree < order && head[static_cast<std::size_t>(min_degree)] < 0) ++min_degree;
+      for (int d = min_degree; d < order && k < 0; ++d)
+        for (int i = head[static_cast<std::size_t>(d)]; i >= 0;
+             i = next[static_cast<std::size_t>(i)])
+          if (rejected[static_cast<std::size_t>(i)] != steps) {
+            k = i;
+            break;
+          }
+      if (k < 0) return false;
+      // Column maximum of k and its largest off-diagonal neighbour.
+      double cm = 0.0;
+      r = -1;
+      const std::uint64_t* rk = g.row(k);
+      for (int w = 0; w < g.words(); ++w)
+        for (std::uint64_t b = rk[w]; b != 0; b &= b - 1) {
+          const int i = w * 64 + std::countr_zero(b);
+          const double v = std::abs(at(i, k));
+          if (v > cm) {
+            cm = v;
+            r = i;
+          }
+        }
+      const double d = at(k, k);
+      if (d != 0.0 && std::abs(d) >= u * cm) break;  // 1x1
+      if (r >= 0) {
+        double cmk = 0.0, cmr = 0.0;
+        for (int w = 0; w < g.words(); ++w) {
+          for (std::uint64_t b = rk[w]; b != 0; b &= b - 1) {
+            const int i = w * 64 + std::countr_zero(b);
+            if (i != r) cmk = std::max(cmk, std::abs(at(i, k)));
+          }
+          for (std::uint64_t b = g.row(r)[w]; b != 0; b &= b - 1) {
+            const int i = w * 64 + std::countr_zero(b);
+            if (i != k) cmr = std::max(cmr, std::abs(at(i, r)));
+          }
+        }
+        const double a = at(k, k), bb = at(r, k), c = at(r, r);
+        const double det = a * c - bb * bb;
+        if (det != 0.0 && std::isfinite(det) &&
+            std::abs(c) * cmk + std::abs(bb) * cmr <= std::abs(det) / u &&
+            std::abs(bb) * cmk + std::abs(a) * cmr <= std::abs(det) / u) {
+          two = true;
+          break;
+        }
+      }
+      rejected[static_cast<std::size_t>(k)] = steps;
+    }
+    // The pivot's neighbours (its column pattern below the pivot block).
+    const std::uint64_t* rk = g.row(k);
+    for (int w = 0; w < g.words(); ++w) {
+      merged[static_cast<std::size_t>(w)] = rk[w] | (two ? g.row(r)[w] : 0);
+    }
+    if (two) {
+      merged[static_cast<std::size_t>(k / 64)] &= ~(std::uint64_t{1} << (k % 64));
+      merged[static_cast<std::size_t>(r / 64)] &= ~(std::uint64_t{1} << (r % 64));
+    }
+    int* S = list + off[steps];
+    int s = 0;
+    g.members(merged.data(), S, s);
+    if (!two) {
+      const double d = at(k, k);
+      for (int x = 0; x < s; ++x) lp[x] = at(S[x], k) / d;
+      // S is ascending, so (S[x], S[y]) with x >= y is stored at S[x] + S[y] n.
+      for (int y = 0; y < s; ++y) {
+        double* col = f + static_cast<std::size_t>(S[y]) * order;
+        const double cy = at(S[y], k);
+        for (int x = y; x < s; ++x) col[S[x]] -= lp[x] * cy;
+      }
+      for (int x = 0; x < s; ++x) at(S[x], k) = lp[x];
+      if (d < 0.0) ++neg;
+    } else {
+      const double a = at(k, k), bb = at(r, k), c = at(r, r);
+      const double det = a * c - bb * bb;
+      const double e11 = c / det, e12 = -bb / det, e22 = a / det;
+      for (int x = 0; x < s; ++x) {
+        const double p = at(S[x], k), q = at(S[x], r);
+        lp[x] = p * e11 + q * e12;
+        lq[x] = p * e12 + q * e22;
+      }
+      for (int y = 0; y < s; ++y) {
+        double* col = f + static_cast<std::size_t>(S[y]) * order;
+        const double cy = at(S[y], k), dy = at(S[y], r);
+        for (int x = y; x < s; ++x) col[S[x]] -= lp[x] * cy + lq[x] * dy;
+      }
+      for (int x = 0; x < s; ++x) {
+        at(S[x], k) = lp[x];
+        at(S[x], r) = lq[x];
+      }
+      int zero = 0;
+      block_inertia(a, bb, c, 0.0, neg, zero);
+    }
+    // Elimination graph: the neighbours become a clique; the pivots leave.
+    for (int x = 0; x < s; ++x) {
+      const int i = S[x];
+      g.unite(i, merged.data());
+      g.clear(i, i);
+      g.clear(i, k);
+      if (two) g.clear(i, r);
+      unlink(i);
+      degree[static_cast<std::size_t>(i)] = g.degree(i);
+      min_degree = std::min(min_degree, degree[static_cast<std::size_t>(i)]);
+      link(i);
+    }
+    unlink(k);
+    if (two) unlink(r);
+    piv[2 * steps] = k;
+    piv[2 * steps + 1] = two ? r : -1;
+    eliminated += two ? 2 : 1;
+    off[steps + 1] = off[steps] + s;
+    ++steps;
+  }
+  iw[3] = steps;
+  return true;
+}
+
+// Bunch-Kaufman on the dense lower triangle; returns false on a LAPACK argument error.
+bool dense_ldlt(int* n, int nz, const int* irn, const int* icn, const double* vals, double* f,
+                int* iw, int& neg, int& zero) {
+  const int order = *n;
+  const std::size_t nn = static_cast<std::size_t>(order) * static_cast<std::size_t>(order);
+  scatter(order, nz, irn, icn, vals, f);
+  double amax = 0.0;
   for (std::size_t k = 0; k < nn; ++k) amax = std::max(amax, std::abs(f[k]));
-  iw[0] = *nz;
-  iw[1] = order;
   int* ipiv = iw + kHeader;
   const int lwork = kWorkPerRow * order;
   int lapack_info = 0;
   if (order > 0) dsytrf_("L", n, f, n, ipiv, f + nn, &lwork, &lapack_info);
-  if (lapack_info < 0) {
-    info[0] = -5;  // cannot happen with valid arguments; Ipopt treats it as singular
-    return;
-  }
+  if (lapack_info < 0) return false;
   // Only (numerically) exact zero pivots count as singular, as in MUMPS: barrier terms make
   // max|a_ij| huge near bounds, so a relative threshold would call regularised systems singular.
   const double tiny = amax * 1e-300;
-  int neg = 0, zero = 0;
+  neg = 0;
+  zero = 0;
   for (int k = 0; k < order;) {
     const double d = f[static_cast<std::size_t>(k) * (order + 1)];
     if (ipiv[k] > 0 || k + 1 == order) {
@@ -116,7 +308,67 @@ void factorise(int* n, int* nz, const int* irn, const int* icn, double* a, int* 
       k += 2;
     }
   }
-  *maxfrt = std::max(order, 1);
+  return true;
+}
+
+}  // namespace
+
+Method method_used(const int* iw) {
+  return iw[2] == kSparseMethod ? Method::kSparse : Method::kDense;
+}
+
+void analyse(int* n, int* nz, const int* irn, const int* icn, int*, int*, int*, int*, int* nsteps,
+             int* iflag, int*, double*, int* info, double* ops) {
+  std::fill(info, info + 20, 0);
+  const int order = *n;
+  for (int e = 0; e < *nz; ++e) {
+    if (irn[e] < 1 || irn[e] > order || icn[e] < 1 || icn[e] > order) {
+      info[0] = 1;  // out-of-range index (MA27's warning; Ipopt treats it as fatal)
+      info[1] = e + 1;
+    }
+  }
+  info[4] = static_cast<int>(real_space(order, *nz));  // NRLNEC
+  info[5] = static_cast<int>(int_space(order));        // NIRNEC
+  *nsteps = 1;
+  *iflag = info[0];
+  *ops = static_cast<double>(order) * order * order / 3.0;
+}
+
+void factorise_with(Method method, int* n, int* nz, const int* irn, const int* icn, double* a,
+                    int* la, int* iw, int* liw, double* cntl, int* info) {
+  std::fill(info, info + 20, 0);
+  const int order = *n;
+  const long long need = real_space(order, *nz);
+  if (static_cast<long long>(*liw) < int_space(order)) {
+    info[0] = -3;
+    info[1] = static_cast<int>(int_space(order));
+    return;
+  }
+  if (static_cast<long long>(*la) < need) {
+    info[0] = -4;
+    info[1] = static_cast<int>(need);
+    return;
+  }
+  double* f = a + *nz;
+  const std::size_t nn = static_cast<std::size_t>(order) * static_cast<std::size_t>(order);
+  iw[0] = *nz;
+  iw[1] = order;
+  iw[3] = 0;
+  if (method == Method::kAuto) {
+    const double triangle = 0.5 * static_cast<double>(order) * (order + 1);
+    method = *nz <= kSparseDensity * triangle ? Method::kSparse : Method::kDense;
+  }
+  const double u = cntl && cntl[0] > 0.0 ? std::min(cntl[0], 0.5) : kDefaultPivotThreshold;
+  int neg = 0, zero = 0;
+  if (method == Method::kSparse && sparse_ldlt(order, *nz, irn, icn, a, f, f + nn, iw, u, neg)) {
+    iw[2] = kSparseMethod;
+  } else {
+    iw[2] = kDenseMethod;
+    if (!dense_ldlt(n, *nz, irn, icn, a, f, iw, neg, zero)) {
+      info[0] = -5;  // cannot happen with valid arguments; Ipopt treats it as singular
+      return;
+    }
+  }
   info[14] = neg;  // INFO(15): negative eigenvalues
   if (zero > 0) {
     info[0] = 3;  // rank deficient: INFO(2) = rank
@@ -124,13 +376,59 @@ void factorise(int* n, int* nz, const int* irn, const int* icn, double* a, int* 
   }
 }
 
+void factorise(int* n, int* nz, const int* irn, const int* icn, double* a, int* la, int* iw,
+               int* liw, int*, int*, int* maxfrt, int*, int*, double* cntl, int* info) {
+  factorise_with(Method::kAuto, n, nz, irn, icn, a, la, iw, liw, cntl, info);
+  *maxfrt = std::max(*n, 1);
+}
+
 void solve(int* n, double* a, int*, int* iw, int*, double*, int*, double* rhs, int*, int*, int*,
            double*) {
   const int order = *n;
   if (order <= 0) return;
+  const double* f = a + iw[0];
+  if (iw[2] == kSparseMethod) {
+    const int steps = iw[3];
+    const int* piv = iw + kHeader;
+    const int* off = piv + 2 * order;
+    const int* list = off + order + 1;
+    auto at = [&](int i, int j) { return f[sym(i, j, order)]; };
+    for (int t = 0; t < steps; ++t) {  // L^-1
+      const int p = piv[2 * t], q = piv[2 * t + 1];
+      const double bp = rhs[p], bq = q >= 0 ? rhs[q] : 0.0;
+      for (int x = off[t]; x < off[t + 1]; ++x) {
+        const int i = list[x];
+        rhs[i] -= at(i, p) * bp + (q >= 0 ? at(i, q) * bq : 0.0);
+      }
+    }
+    for (int t = 0; t < steps; ++t) {  // D^-1
+      const int p = piv[2 * t], q = piv[2 * t + 1];
+      if (q < 0) {
+        rhs[p] /= at(p, p);
+      } else {
+        const double aa = at(p, p), b = at(q, p), c = at(q, q);
+        const double det = aa * c - b * b;
+        const double xp = rhs[p], xq = rhs[q];
+        rhs[p] = (c * xp - b * xq) / det;
+        rhs[q] = (aa * xq - b * xp) / det;
+      }
+    }
+    for (int t = steps - 1; t >= 0; --t) {  // L^-T
+      const int p = piv[2 * t], q = piv[2 * t + 1];
+      double sp = 0.0, sq = 0.0;
+      for (int x = off[t]; x < off[t + 1]; ++x) {
+        const int i = list[x];
+        sp += at(i, p) * rhs[i];
+        if (q >= 0) sq += at(i, q) * rhs[i];
+      }
+      rhs[p] -= sp;
+      if (q >= 0) rhs[q] -= sq;
+    }
+    return;
+  }
   const int one = 1;
   int lapack_info = 0;
-  dsytrs_("L", n, &one, a + iw[0], n, iw + kHeader, rhs, n, &lapack_info);
+  dsytrs_("L", n, &one, f, n, iw + kHeader, rhs, n, &lapack_info);
 }
 
 void initialise(int* icntl, double* cntl) {
