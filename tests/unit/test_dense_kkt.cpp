@@ -204,7 +204,7 @@ Factor factorise_with(Triplets& t, dk::Method method, double pivot_threshold = 0
 
 TEST(DenseKkt, SparseFactorisationMatchesAnEigensolverOnIpoptShapedSystems) {
   hetuav::Rng rng(11);
-  int sparse_used = 0, checked = 0;
+  int sparse_used = 0, checked = 0, with_tail = 0, without_tail = 0;
   for (int trial = 0; trial < 120; ++trial) {
     const int nx = 6 + trial % 40, m = 3 + (trial * 7) % 30;
     const Eigen::MatrixXd A = ipopt_kkt(rng, nx, m, trial % 3 == 0 ? 1e-8 : 0.0);
@@ -213,6 +213,7 @@ TEST(DenseKkt, SparseFactorisationMatchesAnEigensolverOnIpoptShapedSystems) {
       Factor f = factorise_with(t, dk::Method::kSparse, u);
       ASSERT_EQ(f.info[0], 0) << "trial " << trial;
       sparse_used += dk::method_used(f.iw.data()) == dk::Method::kSparse;
+      (dk::tail_order(f.iw.data()) > 0 ? with_tail : without_tail) += 1;
       Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A);
       const Eigen::VectorXd ev = es.eigenvalues();
       EXPECT_EQ(f.info[14], (ev.array() < 0.0).count()) << "trial " << trial << " u " << u;
@@ -228,6 +229,8 @@ TEST(DenseKkt, SparseFactorisationMatchesAnEigensolverOnIpoptShapedSystems) {
   }
   EXPECT_EQ(checked, 240);
   EXPECT_GE(sparse_used, 230) << "the sparse factorisation gave up too often";
+  EXPECT_GE(with_tail, 40) << "the dense tail is exercised";
+  EXPECT_GE(without_tail, 40) << "so are factorisations without one";
 }
 
 TEST(DenseKkt, SparseFactorisationUsesTwoByTwoPivotsAndFallsBackWhenSingular) {

@@ -64,6 +64,13 @@ TEST(QuadLogNlp, DerivativesMatchFiniteDifferences) {
     const double fd = (q.f(xp.data()) - q.f(xm.data())) / (2 * kStep);
     EXPECT_NEAR(grad[i], fd, kGradTol * std::max(1.0, std::abs(fd))) << "df/dx" << i;
   }
+  // The rows (evaluated from blocks unpacked once) against row_value (Eigen's products).
+  std::vector<double> gx(static_cast<std::size_t>(m));
+  q.g(x.data(), gx.data());
+  for (int r = 0; r < m; ++r) {
+    const double ref = q.row_value(q.rows()[static_cast<std::size_t>(r)], x.data());
+    EXPECT_NEAR(gx[static_cast<std::size_t>(r)], ref, 1e-12 * std::max(1.0, std::abs(ref)));
+  }
   // Jacobian.
   std::vector<int> jr, jc;
   q.jac_structure(jr, jc);

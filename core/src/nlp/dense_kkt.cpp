@@ -1,16 +1,25 @@
-// MA27-compatible routines for Ipopt: a sparse pivoting LDL^T with a dense Bunch-Kaufman
-// fallback (see dense_kkt.hpp).
+// MA27-compatible routines for Ipopt: a sparse pivoting LDL^T with a dense
+// Bunch-Kaufman fallback (see dense_kkt.hpp).
 //
 // Storage inside Ipopt's arrays (sizes requested by analyse()):
 //   a[0, nz)                    the triplet values Ipopt wrote (kept intact)
-//   a[nz, nz + n*n)             the matrix, then its factor: sparse: entry (i, j) at
-//                               max(i,j) + min(i,j) n, the L columns scaled in place; dense:
-//                               LAPACK's column-major lower triangle
-//   a[nz + n*n, ... + 64 n)     LAPACK workspace (sparse: a pivot's L values while it updates)
-//   iw[0] = nz, iw[1] = n, iw[2] = method (0 dense, 1 sparse), iw[3] = pivot steps T, then
+//   a[nz, nz + n*n)             the matrix, then its factor: sparse: entry (i,
+//   j) at
+//                               max(i,j) + min(i,j) n, the L columns scaled in
+//                               place; dense: LAPACK's column-major lower
+//                               triangle
+//   a[nz + n*n, nz + 2 n*n)     sparse: the dense tail (below), column-major t
+//   x t a[nz + 2 n*n, ... + 64 n)   LAPACK workspace (sparse: also a pivot's L
+//   values while it updates) iw[0] = nz, iw[1] = n, iw[2] = method (0 dense, 1
+//   sparse), iw[3] = pivot steps T, iw[4] = tail order t, then
 //     dense: the Bunch-Kaufman pivots (n);
-//     sparse: per step its pivot nodes (p, q; q = -1 for 1x1) (2n), the offsets of each step's
-//     neighbour list (n + 1), the lists (at most n (n - 1) / 2).
+//     sparse: per step its pivot nodes (p, q; q = -1 for 1x1, -2 for the tail)
+//     (2n), the offsets of each step's node list (n + 1), the tail's
+//     Bunch-Kaufman pivots (n), the lists (a pivot's neighbours; the tail's
+//     nodes; at most n (n - 1) / 2 + n).
+// The tail: once the remaining nodes are nearly a clique, their Schur
+// complement is gathered and factorised by Bunch-Kaufman (BLAS instead of
+// scalar updates).
 #include "dense_kkt.hpp"
 
 #include <HSLLoader.h>
@@ -36,19 +45,28 @@ namespace dense_kkt_detail {
 namespace {
 
 constexpr int kWorkPerRow = 64;  // dsytrf block size bound
-constexpr int kHeader = 4;
+constexpr int kHeader = 5;
 constexpr int kDenseMethod = 0, kSparseMethod = 1;
-/// MA27's pivot threshold u when Ipopt passes none (Ipopt's default ma27_pivtol).
+/// MA27's pivot threshold u when Ipopt passes none (Ipopt's default
+/// ma27_pivtol).
 constexpr double kDefaultPivotThreshold = 1e-8;
-/// kAuto factorises sparsely when the triplets cover at most this share of the lower triangle.
+/// kAuto factorises sparsely when the triplets cover at most this share of the
+/// lower triangle.
 constexpr double kSparseDensity = 0.15;
-/// Rejected candidate pivots per step before the sparse factorisation gives up (bounds its cost).
+/// The sparse factorisation hands the remaining nodes to Bunch-Kaufman once
+/// there are at least kTailMinOrder of them and every one is adjacent to at
+/// least kTailMinDensity of the others.
+constexpr int kTailMinOrder = 16;
+constexpr double kTailMinDensity = 0.5;
+/// Rejected candidate pivots per step before the sparse factorisation gives up
+/// (bounds its cost).
 constexpr int kMaxRejectionsPerStep = 16;
 
-long long real_space(long long n, long long nz) { return nz + n * n + kWorkPerRow * n; }
-long long int_space(long long n) { return kHeader + std::max(n, 3 * n + 1 + n * (n - 1) / 2); }
+long long real_space(long long n, long long nz) { return nz + 2 * n * n + kWorkPerRow * n; }
+long long int_space(long long n) { return kHeader + 4 * n + 1 + n * (n - 1) / 2 + n; }
 
-// Eigenvalue signs of the symmetric 2x2 block [[a, b], [b, c]]: (negative, zero) counts.
+// Eigenvalue signs of the symmetric 2x2 block [[a, b], [b, c]]: (negative,
+// zero) counts.
 void block_inertia(double a, double b, double c, double tiny, int& neg, int& zero) {
   const double mean = 0.5 * (a + c);
   const double radius = std::hypot(0.5 * (a - c), b);
@@ -60,7 +78,8 @@ void block_inertia(double a, double b, double c, double tiny, int& neg, int& zer
   }
 }
 
-// Symmetric entry (i, j) of the n x n array holding the lower triangle by original index.
+// Symmetric entry (i, j) of the n x n array holding the lower triangle by
+// original index.
 inline std::size_t sym(int i, int j, int n) {
   return i >= j ? static_cast<std::size_t>(i) + static_cast<std::size_t>(j) * n
                 : static_cast<std::size_t>(j) + static_cast<std::size_t>(i) * n;
@@ -73,6 +92,28 @@ void scatter(int order, int nz, const int* irn, const int* icn, const double* va
     const int i = irn[e] - 1, j = icn[e] - 1;
     if (i < 0 || i >= order || j < 0 || j >= order) continue;
     f[sym(i, j, order)] += vals[e];
+  }
+}
+
+// Inertia of a Bunch-Kaufman factor (dsytrf, lower) of order t with leading
+// dimension t. Only (numerically) exact zero pivots count as singular, as in
+// MUMPS: barrier terms make max|a_ij| huge near bounds, so a relative threshold
+// would call regularised systems singular.
+void bk_inertia(const double* T, int t, const int* ipiv, double tiny, int& neg, int& zero) {
+  for (int k = 0; k < t;) {
+    const double d = T[static_cast<std::size_t>(k) * (t + 1)];
+    if (ipiv[k] > 0 || k + 1 == t) {
+      if (std::abs(d) <= tiny)
+        ++zero;
+      else if (d < 0.0)
+        ++neg;
+      ++k;
+    } else {
+      const double b = T[static_cast<std::size_t>(k) * (t + 1) + 1];
+      const double c = T[static_cast<std::size_t>(k + 1) * (t + 1)];
+      block_inertia(d, b, c, tiny, neg, zero);
+      k += 2;
+    }
   }
 }
 
@@ -106,10 +147,11 @@ class Graph {
   std::vector<std::uint64_t> bits_;
 };
 
-// Right-looking LDL^T over the pattern with pivots chosen on the fly (see dense_kkt.hpp).
-// Returns false when it finds no acceptable pivot; the caller then factorises densely.
+// Right-looking LDL^T over the pattern with pivots chosen on the fly (see
+// dense_kkt.hpp). Returns false when it finds no acceptable pivot; the caller
+// then factorises densely.
 bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double* vals, double* f,
-                 double* scratch, int* iw, double u, int& neg) {
+                 double* tail, double* work, int* iw, double u, int& neg, int& zero) {
   scatter(order, nz, irn, icn, vals, f);
   auto at = [&](int i, int j) -> double& { return f[sym(i, j, order)]; };
   Graph g(order);
@@ -119,8 +161,9 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
     g.set(i, j);
     g.set(j, i);
   }
-  // Minimum degree: nodes in buckets by degree (doubly linked lists, O(1) moves); the search
-  // starts at a lower bound of the least degree. rejected[i] == step: i failed this step's tests.
+  // Minimum degree: nodes in buckets by degree (doubly linked lists, O(1)
+  // moves); the search starts at a lower bound of the least degree. rejected[i]
+  // == step: i failed this step's tests.
   const auto un = static_cast<std::size_t>(order);
   std::vector<int> degree(un), rejected(un, -1), head(un + 1, -1), next(un, -1), prev(un, -1);
   auto link = [&](int i) {
@@ -148,19 +191,51 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
   std::vector<std::uint64_t> merged(static_cast<std::size_t>(g.words()));
   int* piv = iw + kHeader;
   int* off = piv + 2 * order;
-  int* list = off + order + 1;
-  double* lp = scratch;
-  double* lq = scratch + order;
+  int* tail_ipiv = off + order + 1;
+  int* list = tail_ipiv + order;
+  double* lp = work;
+  double* lq = work + order;
   off[0] = 0;
   int steps = 0, eliminated = 0;
   neg = 0;
+  zero = 0;
+  iw[4] = 0;
   while (eliminated < order) {
+    const int remaining = order - eliminated;
+    while (min_degree < order && head[static_cast<std::size_t>(min_degree)] < 0) ++min_degree;
+    if (remaining >= kTailMinOrder && min_degree >= kTailMinDensity * (remaining - 1)) {
+      // The tail: gather the remaining Schur complement, Bunch-Kaufman it.
+      int* R = list + off[steps];
+      int t = 0;
+      for (int d = min_degree; d < order; ++d)
+        for (int i = head[static_cast<std::size_t>(d)]; i >= 0;
+             i = next[static_cast<std::size_t>(i)])
+          R[t++] = i;
+      std::sort(R, R + t);
+      double amax = 0.0;
+      for (int y = 0; y < t; ++y)
+        for (int x = y; x < t; ++x) {
+          const double v = at(R[x], R[y]);
+          tail[static_cast<std::size_t>(x) + static_cast<std::size_t>(y) * t] = v;
+          amax = std::max(amax, std::abs(v));
+        }
+      const int lwork = kWorkPerRow * t;
+      int lapack_info = 0;
+      dsytrf_("L", &t, tail, &t, tail_ipiv, work, &lwork, &lapack_info);
+      if (lapack_info < 0) return false;
+      bk_inertia(tail, t, tail_ipiv, amax * 1e-300, neg, zero);
+      piv[2 * steps] = -1;
+      piv[2 * steps + 1] = -2;
+      off[steps + 1] = off[steps] + t;
+      ++steps;
+      iw[4] = t;
+      break;
+    }
     int k = -1, r = -1;
     bool two = false;
     for (int tries = 0;; ++tries) {
       if (tries > kMaxRejectionsPerStep) return false;
       k = -1;
-      while (min_degree < order && head[static_cast<std::size_t>(min_degree)] < 0) ++min_degree;
       for (int d = min_degree; d < order && k < 0; ++d)
         for (int i = head[static_cast<std::size_t>(d)]; i >= 0;
              i = next[static_cast<std::size_t>(i)])
@@ -275,7 +350,8 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
   return true;
 }
 
-// Bunch-Kaufman on the dense lower triangle; returns false on a LAPACK argument error.
+// Bunch-Kaufman on the dense lower triangle; returns false on a LAPACK argument
+// error.
 bool dense_ldlt(int* n, int nz, const int* irn, const int* icn, const double* vals, double* f,
                 int* iw, int& neg, int& zero) {
   const int order = *n;
@@ -286,28 +362,11 @@ bool dense_ldlt(int* n, int nz, const int* irn, const int* icn, const double* va
   int* ipiv = iw + kHeader;
   const int lwork = kWorkPerRow * order;
   int lapack_info = 0;
-  if (order > 0) dsytrf_("L", n, f, n, ipiv, f + nn, &lwork, &lapack_info);
+  if (order > 0) dsytrf_("L", n, f, n, ipiv, f + 2 * nn, &lwork, &lapack_info);
   if (lapack_info < 0) return false;
-  // Only (numerically) exact zero pivots count as singular, as in MUMPS: barrier terms make
-  // max|a_ij| huge near bounds, so a relative threshold would call regularised systems singular.
-  const double tiny = amax * 1e-300;
   neg = 0;
   zero = 0;
-  for (int k = 0; k < order;) {
-    const double d = f[static_cast<std::size_t>(k) * (order + 1)];
-    if (ipiv[k] > 0 || k + 1 == order) {
-      if (std::abs(d) <= tiny)
-        ++zero;
-      else if (d < 0.0)
-        ++neg;
-      ++k;
-    } else {
-      const double b = f[static_cast<std::size_t>(k) * (order + 1) + 1];
-      const double c = f[static_cast<std::size_t>(k + 1) * (order + 1)];
-      block_inertia(d, b, c, tiny, neg, zero);
-      k += 2;
-    }
-  }
+  bk_inertia(f, order, ipiv, amax * 1e-300, neg, zero);
   return true;
 }
 
@@ -316,6 +375,8 @@ bool dense_ldlt(int* n, int nz, const int* irn, const int* icn, const double* va
 Method method_used(const int* iw) {
   return iw[2] == kSparseMethod ? Method::kSparse : Method::kDense;
 }
+
+int tail_order(const int* iw) { return iw[2] == kSparseMethod ? iw[4] : 0; }
 
 void analyse(int* n, int* nz, const int* irn, const int* icn, int*, int*, int*, int*, int* nsteps,
              int* iflag, int*, double*, int* info, double* ops) {
@@ -360,7 +421,8 @@ void factorise_with(Method method, int* n, int* nz, const int* irn, const int* i
   }
   const double u = cntl && cntl[0] > 0.0 ? std::min(cntl[0], 0.5) : kDefaultPivotThreshold;
   int neg = 0, zero = 0;
-  if (method == Method::kSparse && sparse_ldlt(order, *nz, irn, icn, a, f, f + nn, iw, u, neg)) {
+  if (method == Method::kSparse &&
+      sparse_ldlt(order, *nz, irn, icn, a, f, f + nn, f + 2 * nn, iw, u, neg, zero)) {
     iw[2] = kSparseMethod;
   } else {
     iw[2] = kDenseMethod;
@@ -382,7 +444,7 @@ void factorise(int* n, int* nz, const int* irn, const int* icn, double* a, int* 
   *maxfrt = std::max(*n, 1);
 }
 
-void solve(int* n, double* a, int*, int* iw, int*, double*, int*, double* rhs, int*, int*, int*,
+void solve(int* n, double* a, int*, int* iw, int*, double* w, int*, double* rhs, int*, int*, int*,
            double*) {
   const int order = *n;
   if (order <= 0) return;
@@ -391,19 +453,30 @@ void solve(int* n, double* a, int*, int* iw, int*, double*, int*, double* rhs, i
     const int steps = iw[3];
     const int* piv = iw + kHeader;
     const int* off = piv + 2 * order;
-    const int* list = off + order + 1;
+    const int* tail_ipiv = off + order + 1;
+    const int* list = tail_ipiv + order;
+    const double* tail = f + static_cast<std::size_t>(order) * order;
     auto at = [&](int i, int j) { return f[sym(i, j, order)]; };
     for (int t = 0; t < steps; ++t) {  // L^-1
       const int p = piv[2 * t], q = piv[2 * t + 1];
+      if (q == -2) continue;
       const double bp = rhs[p], bq = q >= 0 ? rhs[q] : 0.0;
       for (int x = off[t]; x < off[t + 1]; ++x) {
         const int i = list[x];
         rhs[i] -= at(i, p) * bp + (q >= 0 ? at(i, q) * bq : 0.0);
       }
     }
-    for (int t = 0; t < steps; ++t) {  // D^-1
+    for (int t = 0; t < steps; ++t) {  // D^-1 (the tail: its whole solve)
       const int p = piv[2 * t], q = piv[2 * t + 1];
-      if (q < 0) {
+      if (q == -2) {
+        const int* R = list + off[t];
+        int size = off[t + 1] - off[t];
+        for (int x = 0; x < size; ++x) w[x] = rhs[R[x]];
+        const int one = 1;
+        int lapack_info = 0;
+        dsytrs_("L", &size, &one, tail, &size, tail_ipiv, w, &size, &lapack_info);
+        for (int x = 0; x < size; ++x) rhs[R[x]] = w[x];
+      } else if (q < 0) {
         rhs[p] /= at(p, p);
       } else {
         const double aa = at(p, p), b = at(q, p), c = at(q, q);
@@ -415,6 +488,7 @@ void solve(int* n, double* a, int*, int* iw, int*, double*, int*, double* rhs, i
     }
     for (int t = steps - 1; t >= 0; --t) {  // L^-T
       const int p = piv[2 * t], q = piv[2 * t + 1];
+      if (q == -2) continue;
       double sp = 0.0, sq = 0.0;
       for (int x = off[t]; x < off[t + 1]; ++x) {
         const int i = list[x];

@@ -13,7 +13,9 @@
 //   threshold test |a_kk| >= u max_i |a_ik| (u = Ipopt's ma27_pivtol, raised by Ipopt when a
 //   solve is inaccurate), else a 2x2 pivot with its largest off-diagonal neighbour passing
 //   MA27's 2x2 test. Ipopt's KKT matrices are very sparse (a slack row per constraint, block-
-//   diagonal Hessians) and their fill is small, so this is far cheaper than a dense LDL^T.
+//   diagonal Hessians) and their fill is small, so this is far cheaper than a dense LDL^T. Once
+//   the remaining nodes are nearly a clique (the precoder blocks at the end), their Schur
+//   complement is gathered and factorised by Bunch-Kaufman (BLAS instead of scalar updates).
 // - Dense: LAPACK's Bunch-Kaufman LDL^T (dsytrf/dsytrs) on the whole matrix: for dense
 //   systems, and whenever the sparse one finds no acceptable pivot or a zero one (so rank
 //   deficiency is always judged by Bunch-Kaufman: pivots that are exactly zero, as in MUMPS).
@@ -35,6 +37,8 @@ namespace dense_kkt_detail {
 enum class Method { kAuto, kSparse, kDense };
 /// Which one a factorisation used (read from the integer workspace after factorise()).
 Method method_used(const int* iw);
+/// Order of the sparse factorisation's dense tail (0: none or dense method).
+int tail_order(const int* iw);
 
 // Exposed for tests: MA27-convention entry points (1-based triplets, duplicates summed).
 void analyse(int* n, int* nz, const int* irn, const int* icn, int* iw, int* liw, int* ikeep,

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <map>
 #include <numbers>
 #include <stdexcept>
@@ -162,6 +163,50 @@ double QuadLogNlp::row_value(const QuadLogRow& row, const double* x) const {
   return v;
 }
 
+void QuadLogNlp::load_blocks(const double* x) {
+  blocks_v_.resize(static_cast<std::size_t>(blocks_) * C_ * M_);
+  std::size_t k = 0;
+  for (int b = 0; b < blocks_; ++b)
+    for (int c = 0; c < C_; ++c) {
+      const double* col = x + block_offset(b) + c * 2 * M_;
+      for (int m = 0; m < M_; ++m) blocks_v_[k++] = {col[m], col[m + M_]};
+    }
+}
+
+double QuadLogNlp::cached_quad(const CMat& G, int b) const {
+  const std::complex<double>* V = blocks_v_.data() + static_cast<std::size_t>(b) * C_ * M_;
+  const std::complex<double>* g = G.data();  // column-major M x M
+  double v = 0.0;
+  for (int c = 0; c < C_; ++c) {
+    const std::complex<double>* vc = V + c * M_;
+    for (int j = 0; j < M_; ++j) {
+      std::complex<double> gv = 0.0;
+      for (int i = 0; i < M_; ++i) gv += std::conj(vc[i]) * g[i + j * M_];
+      v += (gv * vc[j]).real();
+    }
+  }
+  return v;
+}
+
+void QuadLogNlp::cached_gv(const CMat& G, int b, std::complex<double>* out) const {
+  const std::complex<double>* V = blocks_v_.data() + static_cast<std::size_t>(b) * C_ * M_;
+  const std::complex<double>* g = G.data();
+  for (int c = 0; c < C_; ++c)
+    for (int m = 0; m < M_; ++m) {
+      std::complex<double> s = 0.0;
+      for (int j = 0; j < M_; ++j) s += g[m + j * M_] * V[c * M_ + j];
+      out[m + c * M_] = s;
+    }
+}
+
+double QuadLogNlp::cached_row_value(const QuadLogRow& row, const double* x) const {
+  double v = row.constant;
+  for (const auto& [b, G] : row.quad) v += cached_quad(G, b);
+  for (auto [i, a] : row.linear) v += a * x[scalar_index(i)];
+  for (auto [i, c] : row.logs) v += c * std::log2(x[scalar_index(i)]);
+  return v;
+}
+
 void QuadLogNlp::bounds(double* x_lo, double* x_hi, double* g_lo, double* g_hi) const {
   std::copy(x_lo_.begin(), x_lo_.end(), x_lo);
   std::copy(x_hi_.begin(), x_hi_.end(), x_hi);
@@ -191,7 +236,8 @@ void QuadLogNlp::row_gradient_dense(const QuadLogRow& row, const double* x, doub
 void QuadLogNlp::grad_f(const double* x, double* grad) { row_gradient_dense(objective_, x, grad); }
 
 void QuadLogNlp::g(const double* x, double* g) {
-  for (std::size_t r = 0; r < rows_.size(); ++r) g[r] = row_value(rows_[r], x);
+  load_blocks(x);
+  for (std::size_t r = 0; r < rows_.size(); ++r) g[r] = cached_row_value(rows_[r], x);
 }
 
 void QuadLogNlp::jac_structure(std::vector<int>& rows, std::vector<int>& cols) const {
@@ -201,14 +247,18 @@ void QuadLogNlp::jac_structure(std::vector<int>& rows, std::vector<int>& cols) c
 }
 
 void QuadLogNlp::jac_values(const double* x, double* values) {
+  load_blocks(x);
+  std::vector<std::complex<double>> gv(static_cast<std::size_t>(M_) * C_);
   for (std::size_t r = 0; r < rows_.size(); ++r) {
     const QuadLogRow& row = rows_[r];
     int at = row_jac_begin_[r];
     for (const auto& [b, G] : row.quad) {
-      const CMat GV = 2.0 * (G * block_value(x, b));
+      cached_gv(G, b, gv.data());
       for (int c = 0; c < C_; ++c) {
-        for (int m = 0; m < M_; ++m) values[at + c * 2 * M_ + m] = GV(m, c).real();
-        for (int m = 0; m < M_; ++m) values[at + c * 2 * M_ + M_ + m] = GV(m, c).imag();
+        for (int m = 0; m < M_; ++m)
+          values[at + c * 2 * M_ + m] = 2.0 * gv[static_cast<std::size_t>(m + c * M_)].real();
+        for (int m = 0; m < M_; ++m)
+          values[at + c * 2 * M_ + M_ + m] = 2.0 * gv[static_cast<std::size_t>(m + c * M_)].imag();
       }
       at += block_size_;
     }

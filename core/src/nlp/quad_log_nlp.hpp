@@ -75,6 +75,14 @@ class QuadLogNlp final : public SmoothNlp {
 
  private:
   void row_gradient_dense(const QuadLogRow& row, const double* x, double* out) const;
+  // Evaluation without allocations: the blocks of x are unpacked once per call into blocks_v_
+  // ([block][column][antenna]), then every row reads them.
+  void load_blocks(const double* x);
+  double cached_row_value(const QuadLogRow& row, const double* x) const;
+  double cached_quad(const CMat& G, int b) const;                         // tr(V_b^H G V_b)
+  void cached_gv(const CMat& G, int b, std::complex<double>* out) const;  // G V_b, M x C
+
+  std::vector<std::complex<double>> blocks_v_;
 
   int M_, C_, blocks_, scalars_, block_size_, n_;
   std::vector<double> x_lo_, x_hi_, x0_;
