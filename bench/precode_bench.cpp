@@ -81,6 +81,10 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.polish = v != 0.0;
     else if (key == "polish_max_iterations")
       o.polish_max_iterations = as_int();
+    else if (key == "polish_warm_start")
+      o.polish_warm_start = v != 0.0;
+    else if (key == "polish_mu_init")
+      o.polish_mu_init = v;
     else if (key == "ipopt_warm_duals")
       o.ipopt_warm_duals = v != 0.0;
     else if (key == "ipopt_warm_mu_init")
@@ -178,8 +182,10 @@ int main(int argc, char** argv) {
   app.add_option(
       "--s2dc", s2dc_overrides,
       "S2DC option overrides, KEY=VALUE,... (max_iterations, probe_iterations, finalists, "
-      "ipopt_max_iterations, ipopt_tolerance, polish, polish_max_iterations, "
-      "extrapolate, penalty_initial, penalty_growth, penalty_max, relaxed_phase, tolerance)");
+      "ipopt_max_iterations, ipopt_tolerance, ipopt_mu_init, ipopt_warm_duals, "
+      "ipopt_warm_mu_init, cholesky, polish, polish_max_iterations, polish_warm_start, "
+      "polish_mu_init, extrapolate, penalty_initial, penalty_growth, penalty_max, relaxed_phase, "
+      "tolerance)");
   int population = 0;
   app.add_option("--population", population,
                  "Instead of the scenario table: S2DC against the direct NLP and the matched "

@@ -453,6 +453,8 @@ void S2dcOptions::validate() const {
   if (probe_iterations < 1) throw std::invalid_argument("probe_iterations must be >= 1");
   if (finalists < 1) throw std::invalid_argument("finalists must be >= 1");
   if (polish_max_iterations < 1) throw std::invalid_argument("polish_max_iterations must be >= 1");
+  if (!(polish_mu_init > 0.0 && std::isfinite(polish_mu_init)))
+    throw std::invalid_argument("polish_mu_init must be finite and > 0");
   if (ipopt_max_iterations < 1) throw std::invalid_argument("ipopt_max_iterations must be >= 1");
   if (!(ipopt_tolerance > 0.0)) throw std::invalid_argument("ipopt_tolerance must be > 0");
   if (!(ipopt_mu_init > 0.0)) throw std::invalid_argument("ipopt_mu_init must be > 0");
@@ -606,7 +608,8 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     so.acceptable_tol = 1e-5;
     so.max_iter = options_.polish_max_iterations;
     so.deadline = deadline;
-    so.warm_start = false;
+    so.warm_start = options_.polish_warm_start;
+    if (options_.polish_warm_start) so.mu_init = options_.polish_mu_init;
     const auto t_polish = Clock::now();
     const RefineResult rr = refine_direct(problem, np, r.precoders, r.evaluation, so);
     if (diagnostics) {

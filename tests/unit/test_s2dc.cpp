@@ -5,6 +5,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <thread>
 
 #include "hetuav/baselines.hpp"
@@ -347,6 +348,8 @@ TEST(S2dc, OptionsAreValidated) {
   bad([](auto& o) { o.ipopt_mu_init = 0.0; });
   bad([](auto& o) { o.ipopt_warm_mu_init = 0.0; });
   bad([](auto& o) { o.ipopt_warm_mu_init = std::nan(""); });
+  bad([](auto& o) { o.polish_mu_init = 0.0; });
+  bad([](auto& o) { o.polish_mu_init = std::numeric_limits<double>::infinity(); });
   EXPECT_NO_THROW(hetuav::S2dcOptions{}.validate());
 }
 

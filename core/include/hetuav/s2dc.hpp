@@ -74,6 +74,12 @@ struct S2dcOptions {
   /// kept only if it raises F (a local polish; DC steps converge linearly near the optimum).
   bool polish = true;
   int polish_max_iterations = 300;
+  /// The polish starts at the S2DC answer with small bound pushes and Ipopt's barrier at
+  /// polish_mu_init (it then stays near that local optimum); false: Ipopt's cold defaults
+  /// (bound push 1e-2, mu_init 0.1), which move the start away first. On issue 3's first 20
+  /// random problems the warm polish ended higher on 7 and lower on 1.
+  bool polish_warm_start = true;
+  double polish_mu_init = 1e-4;
   /// How each convex step's PSD matrices are given to Ipopt (see the header comment).
   S2dcPsdForm psd_form = S2dcPsdForm::kCholesky;
   bool use_slnr_start = true;

@@ -29,8 +29,10 @@ namespace hetuav::nlp {
 void install_dense_kkt_solver();
 
 /// Largest KKT order (bounded by n + 2 m) given to these routines under LinearSolver::kAuto;
-/// larger systems go to MUMPS (these hold an n x n array whatever the sparsity).
-inline constexpr int kDenseKktMaxOrder = 400;
+/// larger systems go to MUMPS (these hold an n x n array whatever the sparsity: 18 MB at the
+/// bound). With the sparse factorisation, S2DC steps of orders 400-1500 (expert-motion scale-6
+/// and scale-8 slots, 27-31 served GTs) ran 1.8x faster here than with MUMPS.
+inline constexpr int kDenseKktMaxOrder = 1500;
 
 namespace dense_kkt_detail {
 /// Which factorisation factorise() uses: kAuto = sparse for sparse patterns, else dense.

@@ -283,6 +283,10 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
     install_dense_kkt_solver();
     opts->SetStringValue("linear_solver", "ma27");
     opts->SetStringValue("linear_system_scaling", "none");
+    // analyse() asks for exactly what factorise() uses (MA27 itself needs slack for delayed
+    // pivots, hence Ipopt's default factor 5).
+    opts->SetNumericValue("ma27_la_init_factor", 1.0);
+    opts->SetNumericValue("ma27_liw_init_factor", 1.0);
   } else {
     opts->SetStringValue("linear_solver", "mumps");
   }

@@ -47,8 +47,9 @@ const char* to_string(SolveStatus s);
 
 /// Ipopt's linear solver for the KKT systems.
 enum class LinearSolver {
-  kAuto,   ///< dense when the KKT order (at most n + 2 m) is <= kDenseKktMaxOrder, else MUMPS
-  kDense,  ///< dense Bunch-Kaufman LDL^T through Ipopt's MA27 interface (dense_kkt.hpp)
+  kAuto,   ///< ours (dense_kkt.hpp) when the KKT order (at most n + 2 m) is <= kDenseKktMaxOrder,
+           ///< else MUMPS
+  kDense,  ///< our sparse / Bunch-Kaufman LDL^T through Ipopt's MA27 interface (dense_kkt.hpp)
   kMumps,  ///< Debian's MUMPS (sparse multifrontal)
 };
 
