@@ -382,7 +382,7 @@ TEST(S2dc, PopulationAgainstMatchedFilterAndDirectNlp) {
       s.worst_ratio_direct);
   EXPECT_GE(s.s2dc_ge_mrt, 0.95 * count);
   // The issue asks >= direct on 80 % of 200 instances (`hetuav-bench --population 200`, in the
-  // README); these 20 give 16. The floor here is 75 %: one instance of slack for rounding
+  // issue-3 notes); these 20 give 18 (85f2c7d). The floor here is 75 %: slack for rounding
   // differences between machines, while a regression of the start selection (8 of 20 with one
   // finalist ranked by its rank-one F) fails it.
   EXPECT_GE(s.s2dc_ge_direct, 0.75 * count);
