@@ -233,7 +233,7 @@ TEST(DenseKkt, SparseFactorisationMatchesAnEigensolverOnIpoptShapedSystems) {
   EXPECT_GE(without_tail, 40) << "so are factorisations without one";
 }
 
-TEST(DenseKkt, SparseFactorisationUsesTwoByTwoPivotsAndFallsBackWhenSingular) {
+TEST(DenseKkt, SparseFactorisationUsesTwoByTwoPivotsAndJudgesSingularTailsLikeBunchKaufman) {
   // [[0, 1], [1, 0]] (+ an isolated positive node): no 1x1 pivot is acceptable.
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3, 3);
   A(0, 1) = A(1, 0) = 1.0;
@@ -246,16 +246,20 @@ TEST(DenseKkt, SparseFactorisationUsesTwoByTwoPivotsAndFallsBackWhenSingular) {
   EXPECT_EQ(f.info[14], 1);
   const Eigen::Vector3d b(1.0, 2.0, 3.0);
   EXPECT_LE((A * solve(f, 3, b) - b).norm(), 1e-15);
-  // An empty row and column: the sparse factorisation hands over to Bunch-Kaufman, which
-  // reports the rank.
+  // An empty row and column: no pivot for that node passes, it ends in the dense tail, whose
+  // Bunch-Kaufman reports the rank; the solve of the rest still works (tail of one node).
   Eigen::MatrixXd B = ipopt_kkt(rng, 8, 5, 0.0);
   B.row(3).setZero();
   B.col(3).setZero();
   Triplets tb = to_triplets(B, rng);
   Factor fb = factorise_with(tb, dk::Method::kSparse);
-  EXPECT_EQ(dk::method_used(fb.iw.data()), dk::Method::kDense);
+  EXPECT_EQ(dk::method_used(fb.iw.data()), dk::Method::kSparse);
+  EXPECT_GE(dk::tail_order(fb.iw.data()), 1);
   EXPECT_EQ(fb.info[0], 3);
   EXPECT_EQ(fb.info[1], static_cast<int>(B.rows()) - 1);
+  Factor fd = factorise_with(tb, dk::Method::kDense);
+  EXPECT_EQ(fd.info[0], 3) << "Bunch-Kaufman on the whole matrix agrees";
+  EXPECT_EQ(fd.info[14], fb.info[14]) << "and so do the negative counts";
 }
 
 TEST(DenseKkt, AutoPicksSparseForSparsePatternsAndDenseForDenseOnes) {

@@ -58,8 +58,8 @@ constexpr double kSparseDensity = 0.15;
 /// least kTailMinDensity of the others.
 constexpr int kTailMinOrder = 16;
 constexpr double kTailMinDensity = 0.5;
-/// Rejected candidate pivots per step before the sparse factorisation gives up
-/// (bounds its cost).
+/// Rejected candidate pivots per step before the remaining nodes go to the tail (bounds the
+/// cost of the search).
 constexpr int kMaxRejectionsPerStep = 16;
 
 long long real_space(long long n, long long nz) { return nz + 2 * n * n + kWorkPerRow * n; }
@@ -148,8 +148,8 @@ class Graph {
 };
 
 // Right-looking LDL^T over the pattern with pivots chosen on the fly (see
-// dense_kkt.hpp). Returns false when it finds no acceptable pivot; the caller
-// then factorises densely.
+// dense_kkt.hpp); nodes it cannot pivot end in the dense tail. Returns false only on a LAPACK
+// argument error (the caller then factorises densely).
 bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double* vals, double* f,
                  double* tail, double* work, int* iw, double u, int& neg, int& zero) {
   scatter(order, nz, irn, icn, vals, f);
@@ -200,10 +200,13 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
   neg = 0;
   zero = 0;
   iw[4] = 0;
+  // No acceptable pivot among the candidates: the remaining Schur complement (exact: every
+  // update is applied) goes to the tail, where Bunch-Kaufman pivots it and judges its rank.
+  bool stuck = false;
   while (eliminated < order) {
     const int remaining = order - eliminated;
     while (min_degree < order && head[static_cast<std::size_t>(min_degree)] < 0) ++min_degree;
-    if (remaining >= kTailMinOrder && min_degree >= kTailMinDensity * (remaining - 1)) {
+    if (stuck || (remaining >= kTailMinOrder && min_degree >= kTailMinDensity * (remaining - 1))) {
       // The tail: gather the remaining Schur complement, Bunch-Kaufman it.
       int* R = list + off[steps];
       int t = 0;
@@ -234,7 +237,10 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
     int k = -1, r = -1;
     bool two = false;
     for (int tries = 0;; ++tries) {
-      if (tries > kMaxRejectionsPerStep) return false;
+      if (tries > kMaxRejectionsPerStep) {
+        stuck = true;
+        break;
+      }
       k = -1;
       for (int d = min_degree; d < order && k < 0; ++d)
         for (int i = head[static_cast<std::size_t>(d)]; i >= 0;
@@ -243,7 +249,10 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
             k = i;
             break;
           }
-      if (k < 0) return false;
+      if (k < 0) {
+        stuck = true;
+        break;
+      }
       // Column maximum of k and its largest off-diagonal neighbour.
       double cm = 0.0;
       r = -1;
@@ -282,6 +291,7 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
       }
       rejected[static_cast<std::size_t>(k)] = steps;
     }
+    if (stuck) continue;
     // The pivot's neighbours (its column pattern below the pivot block).
     const std::uint64_t* rk = g.row(k);
     for (int w = 0; w < g.words(); ++w) {

@@ -14,11 +14,11 @@
 //   solve is inaccurate), else a 2x2 pivot with its largest off-diagonal neighbour passing
 //   MA27's 2x2 test. Ipopt's KKT matrices are very sparse (a slack row per constraint, block-
 //   diagonal Hessians) and their fill is small, so this is far cheaper than a dense LDL^T. Once
-//   the remaining nodes are nearly a clique (the precoder blocks at the end), their Schur
-//   complement is gathered and factorised by Bunch-Kaufman (BLAS instead of scalar updates).
-// - Dense: LAPACK's Bunch-Kaufman LDL^T (dsytrf/dsytrs) on the whole matrix: for dense
-//   systems, and whenever the sparse one finds no acceptable pivot or a zero one (so rank
-//   deficiency is always judged by Bunch-Kaufman: pivots that are exactly zero, as in MUMPS).
+//   the remaining nodes are nearly a clique (the precoder blocks at the end), or none of them
+//   passes the tests (zero or tiny pivots, e.g. a singular system), their Schur complement is
+//   gathered and factorised by Bunch-Kaufman, which pivots it and judges its rank (pivots that
+//   are exactly zero, as in MUMPS).
+// - Dense: LAPACK's Bunch-Kaufman LDL^T (dsytrf/dsytrs) on the whole matrix, for dense patterns.
 // Inertia comes from the signs of the 1x1 pivots and the eigenvalue signs of the 2x2 ones. All
 // state lives in the arrays Ipopt passes (no globals), so the routines are re-entrant.
 #pragma once
