@@ -633,7 +633,11 @@ class NginxTest(unittest.TestCase):
             a.proc.kill()  # SIGKILL: no drain
             a.proc.wait()
             n_at_kill = len(statuses)
-            time.sleep(1.5)
+            # Traffic must go on through the survivor: wait for 21+ answers after the kill (not
+            # a fixed window: under the sanitizers on a loaded machine 1.5 s gave 17).
+            deadline = time.time() + 20.0
+            while len(statuses) - n_at_kill <= 20 and time.time() < deadline:
+                time.sleep(0.05)
             stop.set()
             for w in workers:
                 w.join()
