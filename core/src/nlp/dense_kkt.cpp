@@ -120,8 +120,7 @@ void bk_inertia(const double* T, int t, const int* ipiv, double tiny, int& neg, 
 // Bitset rows of the elimination graph.
 class Graph {
  public:
-  explicit Graph(int n)
-      : n_(n), words_((n + 63) / 64), bits_(static_cast<std::size_t>(n) * words_) {}
+  explicit Graph(int n) : words_((n + 63) / 64), bits_(static_cast<std::size_t>(n) * words_) {}
   std::uint64_t* row(int i) { return bits_.data() + static_cast<std::size_t>(i) * words_; }
   void set(int i, int j) { row(i)[j / 64] |= std::uint64_t{1} << (j % 64); }
   void clear(int i, int j) { row(i)[j / 64] &= ~(std::uint64_t{1} << (j % 64)); }
@@ -143,7 +142,7 @@ class Graph {
   int words() const { return words_; }
 
  private:
-  int n_, words_;
+  int words_;
   std::vector<std::uint64_t> bits_;
 };
 
