@@ -73,6 +73,8 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.probe_iterations = as_int();
     else if (key == "finalists")
       o.finalists = as_int();
+    else if (key == "threads")
+      o.threads = as_int();
     else if (key == "ipopt_max_iterations")
       o.ipopt_max_iterations = as_int();
     else if (key == "ipopt_tolerance")
@@ -182,7 +184,7 @@ int main(int argc, char** argv) {
   app.add_option(
       "--s2dc", s2dc_overrides,
       "S2DC option overrides, KEY=VALUE,... (max_iterations, probe_iterations, finalists, "
-      "ipopt_max_iterations, ipopt_tolerance, ipopt_mu_init, ipopt_warm_duals, "
+      "threads, ipopt_max_iterations, ipopt_tolerance, ipopt_mu_init, ipopt_warm_duals, "
       "ipopt_warm_mu_init, cholesky, polish, polish_max_iterations, polish_warm_start, "
       "polish_mu_init, extrapolate, penalty_initial, penalty_growth, penalty_max, relaxed_phase, "
       "tolerance)");

@@ -6,10 +6,14 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <numbers>
 #include <stdexcept>
 
 #include "hetuav/random.hpp"
+#include "hetuav/worker_pool.hpp"
 #include "nlp/quad_log_nlp.hpp"
 #include "precoding_common.hpp"
 
@@ -452,6 +456,7 @@ void S2dcOptions::validate() const {
     throw std::invalid_argument("mrt_common_fraction must be in [0, 1)");
   if (probe_iterations < 1) throw std::invalid_argument("probe_iterations must be >= 1");
   if (finalists < 1) throw std::invalid_argument("finalists must be >= 1");
+  if (threads < 1 || threads > 64) throw std::invalid_argument("threads must be in 1..64");
   if (polish_max_iterations < 1) throw std::invalid_argument("polish_max_iterations must be >= 1");
   if (!(polish_mu_init > 0.0 && std::isfinite(polish_mu_init)))
     throw std::invalid_argument("polish_mu_init must be finite and > 0");
@@ -491,6 +496,18 @@ Precoders slnr_beams(const PrecodingProblem& problem) {
   return out;
 }
 
+namespace {
+// One pool per thread count, for the process's lifetime (helpers are started once).
+WorkerPool& start_pool(int threads) {
+  static std::mutex m;
+  static std::map<int, std::unique_ptr<WorkerPool>> pools;
+  std::lock_guard<std::mutex> lock(m);
+  auto& p = pools[threads];
+  if (!p) p = std::make_unique<WorkerPool>(threads);
+  return *p;
+}
+}  // namespace
+
 S2dcPrecoder::S2dcPrecoder(S2dcOptions options) : options_(options) { options_.validate(); }
 
 PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Precoders* warm_start) {
@@ -520,13 +537,13 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
                       options_.mrt_common_fraction);
 
   // Stage 1: every start gets a few DC iterations; stage 2: the most promising continue to the
-  // budget; stage 3: the exact direct NLP polishes the best rank-one answer.
-  bool deadline_hit = false;
+  // budget; stage 3: the exact direct NLP polishes the best rank-one answer. The starts of a
+  // stage are independent and run on `threads` threads (results do not depend on the count).
+  WorkerPool& pool = start_pool(options_.threads);
   const int probe = std::min(options_.probe_iterations, options_.max_iterations);
-  std::vector<StartOutcome> outcomes;
-  std::size_t best = 0;
-  for (std::size_t i = 0; i < starts.size() && !deadline_hit; ++i) {
-    const auto& s = starts[i];
+  std::vector<StartOutcome> outcomes(starts.size());
+  pool.run(static_cast<int>(starts.size()), [&](int i) {
+    const auto& s = starts[static_cast<std::size_t>(i)];
     // A start whose common stream breaks Rc_i >= Rc_e has it scaled down until it holds (kept
     // on when possible: a common stream that is off never turns on in the DC iterations).
     Precoders sp = s.precoders;
@@ -537,7 +554,6 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     StartOutcome o =
         run_start(problem, np, iterate_from(problem, sp, problem.antennas), options_, deadline,
                   s.name, probe, options_.relaxed_phase ? 0.0 : options_.penalty_initial, &trial);
-    deadline_hit = o.hit_deadline;
     // The start itself is a candidate too (the answer is never worse than where it began).
     Evaluation ev0 = evaluate(problem, s.precoders);
     if (ev0.objective > o.best_ev.objective && ev0.common_constraint_ok(1e-9)) {
@@ -546,9 +562,13 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
       o.best_residual = 0.0;
       o.recovered.push_back(o.best_ev.objective);
     }
-    outcomes.push_back(std::move(o));
-    if (outcomes[i].best_ev.objective > outcomes[best].best_ev.objective) best = i;
-  }
+    outcomes[static_cast<std::size_t>(i)] = std::move(o);
+  });
+  auto any_deadline = [&]() {
+    return std::any_of(outcomes.begin(), outcomes.end(),
+                       [](const StartOutcome& so) { return so.hit_deadline; });
+  };
+  bool deadline_hit = any_deadline();
   // Stage 2: the `finalists` most promising starts continue. Promise is the better of the best
   // rank-one F so far and the SDR iterate's F: a start whose streams are still of higher rank
   // (a common stream serving several GTs) can climb well above its rank-one recovery.
@@ -561,16 +581,20 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
     return promise(outcomes[a]) > promise(outcomes[b]);
   });
-  const std::size_t finalists =
-      std::min(order.size(), static_cast<std::size_t>(options_.finalists));
-  for (std::size_t f = 0; f < finalists && !deadline_hit; ++f) {
-    StartOutcome& o = outcomes[order[f]];
+  std::vector<std::size_t> go_on;
+  for (std::size_t f = 0; f < std::min(order.size(), static_cast<std::size_t>(options_.finalists));
+       ++f) {
+    const StartOutcome& o = outcomes[order[f]];
+    if (!deadline_hit && !o.converged && o.iterations < options_.max_iterations)
+      go_on.push_back(order[f]);
+  }
+  pool.run(static_cast<int>(go_on.size()), [&](int f) {
+    StartOutcome& o = outcomes[go_on[static_cast<std::size_t>(f)]];
     const int remaining = options_.max_iterations - o.iterations;
-    if (o.converged || remaining <= 0) continue;
     // o.mu is already the weight of the next step (run_start grows it after every step).
     StartOutcome more =
         run_start(problem, np, o.it, options_, deadline, o.trace.start, remaining, o.mu);
-    deadline_hit = more.hit_deadline;
+    o.hit_deadline = more.hit_deadline;
     o.iterations += more.iterations;
     o.converged = more.converged;
     o.trace.stop_reason = more.trace.stop_reason;
@@ -591,7 +615,9 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
       o.best_ev = std::move(more.best_ev);
       o.best_residual = more.best_residual;
     }
-  }
+  });
+  deadline_hit = deadline_hit || any_deadline();
+  std::size_t best = 0;
   for (std::size_t i = 0; i < outcomes.size(); ++i)
     if (outcomes[i].best_ev.objective > outcomes[best].best_ev.objective) best = i;
   StartOutcome& o = outcomes[best];

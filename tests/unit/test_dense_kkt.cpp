@@ -3,6 +3,8 @@
 // Hock-Schittkowski problem 71 (known optimum) with the dense and the MUMPS backends.
 #include <gtest/gtest.h>
 
+#include <thread>
+
 #include <Eigen/Dense>
 #include <array>
 #include <cmath>
@@ -343,6 +345,40 @@ TEST(DenseKkt, IpoptReachesTheKnownOptimumWithEitherLinearSolver) {
     EXPECT_NEAR(r.objective, 17.0140173, 1e-6);
     for (int i = 0; i < 4; ++i) EXPECT_NEAR(r.x[static_cast<std::size_t>(i)], x_star[i], 1e-6);
   }
+}
+
+TEST(DenseKkt, ConcurrentSolvesOnBothLinearSolversMatchSerialOnes) {
+  // Solves on our KKT routines run concurrently (each thread on its own Ipopt application);
+  // MUMPS solves are serialised. Eight threads mixing both must reproduce the serial answers
+  // (the references come from this thread's application after earlier tests' solves: options
+  // one solve set must not leak into the next).
+  using hetuav::nlp::LinearSolver;
+  auto run = [](LinearSolver ls) {
+    Hs071 p;
+    hetuav::nlp::SolverOptions o;
+    o.linear_solver = ls;
+    o.warm_start = false;
+    return hetuav::nlp::solve(p, o);
+  };
+  const auto dense = run(LinearSolver::kDense);
+  const auto mumps = run(LinearSolver::kMumps);
+  ASSERT_EQ(dense.status, hetuav::nlp::SolveStatus::kOptimal);
+  ASSERT_EQ(mumps.status, hetuav::nlp::SolveStatus::kOptimal);
+  constexpr int kThreads = 8, kSolves = 25;
+  std::vector<int> mismatches(kThreads, 0);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t)
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < kSolves; ++i) {
+        const bool use_mumps = (t + i) % 3 == 0;
+        const auto r = run(use_mumps ? LinearSolver::kMumps : LinearSolver::kDense);
+        const auto& ref = use_mumps ? mumps : dense;
+        if (r.status != ref.status || r.x != ref.x || r.iterations != ref.iterations)
+          ++mismatches[static_cast<std::size_t>(t)];
+      }
+    });
+  for (auto& th : threads) th.join();
+  for (int t = 0; t < kThreads; ++t) EXPECT_EQ(mismatches[static_cast<std::size_t>(t)], 0) << t;
 }
 
 }  // namespace

@@ -312,8 +312,9 @@ TEST(S2dc, SingleAntennaWorks) {
 }
 
 TEST(S2dc, ConcurrentCallsMatchSequentialOnes) {
-  // Ipopt 3.11 + MUMPS is not re-entrant: the adapter serialises solves. Eight threads solving
-  // different problems at once must give exactly the sequential answers (and not crash).
+  // Eight threads solving different problems at once (each call's starts also on two threads,
+  // Ipopt solves concurrent on our KKT routines, MUMPS ones serialised) must give exactly the
+  // sequential answers (and not crash).
   hetuav::S2dcOptions o;
   o.max_iterations = 4;
   std::vector<hetuav::PrecodingProblem> probs;
@@ -328,6 +329,35 @@ TEST(S2dc, ConcurrentCallsMatchSequentialOnes) {
     });
   for (auto& th : threads) th.join();
   for (int t = 0; t < 8; ++t) EXPECT_EQ(seq[t], par[t]) << t;
+}
+
+TEST(S2dc, ThreadsDoNotChangeTheAnswer) {
+  // The starts of a stage run on `threads` threads; each start is independent, so one thread
+  // and four must give bit-identical precoders, traces and iteration counts.
+  for (std::uint64_t seed : {910, 911, 912, 913}) {
+    const auto prob = random_problem(seed);
+    hetuav::S2dcOptions o;
+    o.max_iterations = 8;
+    o.threads = 1;
+    hetuav::S2dcDiagnostics d1, d4;
+    const auto r1 = hetuav::S2dcPrecoder(o).precode(prob, nullptr, &d1);
+    o.threads = 4;
+    const auto r4 = hetuav::S2dcPrecoder(o).precode(prob, nullptr, &d4);
+    EXPECT_EQ(r1.evaluation.objective, r4.evaluation.objective) << seed;
+    EXPECT_EQ(r1.iterations, r4.iterations) << seed;
+    EXPECT_EQ(r1.trace, r4.trace) << seed;
+    EXPECT_EQ(d1.chosen_start, d4.chosen_start) << seed;
+    ASSERT_EQ(d1.starts.size(), d4.starts.size()) << seed;
+    for (std::size_t s = 0; s < d1.starts.size(); ++s)
+      EXPECT_EQ(d1.starts[s].step_ipopt_iterations, d4.starts[s].step_ipopt_iterations) << seed;
+    ASSERT_EQ(r1.precoders.size(), r4.precoders.size());
+    for (std::size_t k = 0; k < r1.precoders.size(); ++k) {
+      EXPECT_EQ(r1.precoders[k].common, r4.precoders[k].common) << seed;
+      ASSERT_EQ(r1.precoders[k].priv.size(), r4.precoders[k].priv.size());
+      for (std::size_t j = 0; j < r1.precoders[k].priv.size(); ++j)
+        EXPECT_EQ(r1.precoders[k].priv[j], r4.precoders[k].priv[j]) << seed;
+    }
+  }
 }
 
 TEST(S2dc, OptionsAreValidated) {
@@ -345,6 +375,8 @@ TEST(S2dc, OptionsAreValidated) {
   bad([](auto& o) { o.deadline_ms = -1.0; });
   bad([](auto& o) { o.mrt_common_fraction = 1.0; });
   bad([](auto& o) { o.finalists = 0; });
+  bad([](auto& o) { o.threads = 0; });
+  bad([](auto& o) { o.threads = 65; });
   bad([](auto& o) { o.ipopt_mu_init = 0.0; });
   bad([](auto& o) { o.ipopt_warm_mu_init = 0.0; });
   bad([](auto& o) { o.ipopt_warm_mu_init = std::nan(""); });

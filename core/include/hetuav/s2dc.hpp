@@ -31,7 +31,7 @@
 //   objective improves.
 // - Stages: every start gets `probe_iterations` DC iterations, the `finalists` most promising
 //   continue to `max_iterations`, then (optionally) the exact direct NLP polishes the best
-//   rank-one answer.
+//   rank-one answer. The starts of a stage run concurrently on `threads` threads.
 // - Starts: SLNR and null-steering (zf) beams with the common stream off, matched filter with
 //   and without a common stream, and the caller's warm start, all scaled into the budget; the
 //   best F is kept.
@@ -70,6 +70,10 @@ struct S2dcOptions {
   /// better of their best rank-one F and their SDR iterate's F). A start with a common stream
   /// often climbs slowly at first and ends far above the others, so one finalist is myopic.
   int finalists = 3;
+  /// Threads one call spreads the starts of a stage over, the caller included (1: serial). The
+  /// starts are independent, so the answer does not depend on it; helpers are process-wide and
+  /// a call that finds them busy (another call is using them) runs its starts serially.
+  int threads = 2;
   /// Finish with the exact direct NLP over the rank-one vectors, started at the S2DC answer,
   /// kept only if it raises F (a local polish; DC steps converge linearly near the optimum).
   bool polish = true;

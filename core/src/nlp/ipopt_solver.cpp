@@ -6,6 +6,7 @@
 #include <IpIpoptApplication.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
+#include <IpUtils.hpp>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -58,7 +59,6 @@ namespace {
 using Ipopt::Index;
 using Ipopt::Number;
 
-// Ipopt 3.11 + sequential MUMPS keeps global state: one solve at a time per process.
 // MUMPS allocates and frees its factorisation workspace at every Ipopt iteration. With glibc's
 // defaults a large block is an mmap (or the heap top is trimmed) and every iteration pays page
 // faults and TLB shootdowns for it: about 40 % of a small S2DC solve went to the kernel.
@@ -78,6 +78,7 @@ std::mutex& ipopt_mutex() {
   static std::mutex m;
   return m;
 }
+std::once_flag g_process_setup;
 
 class Adapter final : public Ipopt::TNLP {
  public:
@@ -251,22 +252,43 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
     return result;
   }
   Ipopt::SmartPtr<Adapter> adapter = new Adapter(nlp, options);
-  std::lock_guard<std::mutex> lock(ipopt_mutex());
-  // One application for the process (registering Ipopt's options is costly); the options are
-  // set afresh before every solve.
-  static Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
-  static bool initialised = false;
-  if (!initialised) {
+  const long long kkt_order_bound = static_cast<long long>(nlp.n()) + 2LL * nlp.m();
+  const bool dense =
+      options.linear_solver == LinearSolver::kDense ||
+      (options.linear_solver == LinearSolver::kAuto && kkt_order_bound <= kDenseKktMaxOrder);
+  std::call_once(g_process_setup, [] {
     keep_freed_memory();
     limit_blas_threads_by_default();
-    app = new Ipopt::IpoptApplication(false, false);
-    if (app->Initialize("") != Ipopt::Solve_Succeeded) {
+    install_dense_kkt_solver();
+    // Ipopt's wall clock remembers its first call in a plain static: make that call here, once.
+    Ipopt::WallclockTime();
+  });
+  // Concurrency (Ipopt 3.11.9 read for it): MUMPS keeps process-wide state, so every solve
+  // that may touch it runs on one process-wide application under a mutex (the application keeps
+  // its algorithm, and with it a MUMPS instance, until its next solve, so MUMPS objects are only
+  // ever built or destroyed under that mutex). Our KKT routines (dense_kkt.cpp) keep all their
+  // state in Ipopt's arrays, Ipopt's object tags are thread-local and its other statics are a
+  // wall-clock origin (set above) and a "copyright printed" flag (only ever set to true), so
+  // solves on that path run concurrently, each thread on its own application.
+  std::unique_lock<std::mutex> lock(ipopt_mutex(), std::defer_lock);
+  if (!dense) lock.lock();
+  static Ipopt::SmartPtr<Ipopt::IpoptApplication> shared_app;  // MUMPS solves, under the mutex
+  thread_local Ipopt::SmartPtr<Ipopt::IpoptApplication> thread_app;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication>& app = dense ? thread_app : shared_app;
+  // One application per thread (registering Ipopt's options is costly).
+  if (Ipopt::IsNull(app)) {
+    Ipopt::SmartPtr<Ipopt::IpoptApplication> fresh = new Ipopt::IpoptApplication(false, false);
+    if (fresh->Initialize("") != Ipopt::Solve_Succeeded) {
       result.message = "Ipopt failed to initialise";
       return result;
     }
-    initialised = true;
+    app = fresh;
   }
+  // Every solve starts from Ipopt's defaults: an option one solve set (a warm start's bound
+  // pushes) must not carry over to the next solve on this application (the answer would then
+  // depend on which thread solved what before).
   auto opts = app->Options();
+  opts->clear();
   opts->SetIntegerValue("print_level", 0);
   opts->SetStringValue("sb", "yes");
   opts->SetStringValue("hessian_approximation", "exact");
@@ -275,12 +297,7 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
   opts->SetNumericValue("constr_viol_tol", options.constr_viol_tol);
   opts->SetIntegerValue("max_iter", options.max_iter);
   opts->SetStringValue("mu_strategy", options.mu_strategy);
-  const long long kkt_order_bound = static_cast<long long>(nlp.n()) + 2LL * nlp.m();
-  const bool dense =
-      options.linear_solver == LinearSolver::kDense ||
-      (options.linear_solver == LinearSolver::kAuto && kkt_order_bound <= kDenseKktMaxOrder);
   if (dense) {
-    install_dense_kkt_solver();
     opts->SetStringValue("linear_solver", "ma27");
     opts->SetStringValue("linear_system_scaling", "none");
     // analyse() asks for exactly what factorise() uses (MA27 itself needs slack for delayed

@@ -90,8 +90,9 @@ struct SolveResult {
 void inject_solver_faults(int period, SolveStatus status);
 
 /// Solves the NLP with Ipopt (exact Hessian, silent; linear solver per SolverOptions). Thread-safe:
-/// Ipopt 3.11 with sequential MUMPS is not re-entrant, so calls are serialised by a process-wide
-/// mutex.
+/// solves on our KKT routines (kDense, or kAuto up to kDenseKktMaxOrder) run concurrently, each
+/// thread on its own Ipopt application; solves that use MUMPS (not re-entrant in Ipopt 3.11) are
+/// serialised by a process-wide mutex.
 SolveResult solve(SmoothNlp& nlp, const SolverOptions& options);
 
 }  // namespace hetuav::nlp
