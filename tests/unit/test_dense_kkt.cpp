@@ -270,6 +270,12 @@ TEST(DenseKkt, AutoPicksSparseForSparsePatternsAndDenseForDenseOnes) {
   EXPECT_EQ(dk::method_used(factorise(sparse).iw.data()), dk::Method::kSparse);
   Triplets dense = to_triplets(random_kkt(rng, 30, 10, false), rng);
   EXPECT_EQ(dk::method_used(factorise(dense).iw.data()), dk::Method::kDense);
+  // A dense pattern above order 400 still goes sparse (it ends in the dense tail).
+  Triplets big = to_triplets(random_kkt(rng, 380, 40, false), rng);
+  const Factor fb = factorise(big);
+  EXPECT_EQ(dk::method_used(fb.iw.data()), dk::Method::kSparse);
+  EXPECT_GT(dk::tail_order(fb.iw.data()), 0);
+  EXPECT_EQ(fb.info[14], factorise_with(big, dk::Method::kDense).info[14]) << "same inertia";
 }
 
 // Hock-Schittkowski 71: min x1 x4 (x1 + x2 + x3) + x3, x1 x2 x3 x4 >= 25, sum x^2 = 40,

@@ -53,6 +53,9 @@ constexpr double kDefaultPivotThreshold = 1e-8;
 /// kAuto factorises sparsely when the triplets cover at most this share of the
 /// lower triangle.
 constexpr double kSparseDensity = 0.15;
+/// ... and always above this order (a dense pattern there soon reaches the dense tail anyway;
+/// whole-matrix Bunch-Kaufman of orders up to kDenseKktMaxOrder would cost up to 1500^3 / 3).
+constexpr int kDenseMaxAutoOrder = 400;
 /// The sparse factorisation hands the remaining nodes to Bunch-Kaufman once
 /// there are at least kTailMinOrder of them and every one is adjacent to at
 /// least kTailMinDensity of the others.
@@ -426,7 +429,8 @@ void factorise_with(Method method, int* n, int* nz, const int* irn, const int* i
   iw[3] = 0;
   if (method == Method::kAuto) {
     const double triangle = 0.5 * static_cast<double>(order) * (order + 1);
-    method = *nz <= kSparseDensity * triangle ? Method::kSparse : Method::kDense;
+    method = order > kDenseMaxAutoOrder || *nz <= kSparseDensity * triangle ? Method::kSparse
+                                                                              : Method::kDense;
   }
   const double u = cntl && cntl[0] > 0.0 ? std::min(cntl[0], 0.5) : kDefaultPivotThreshold;
   int neg = 0, zero = 0;

@@ -35,7 +35,8 @@ void install_dense_kkt_solver();
 inline constexpr int kDenseKktMaxOrder = 1500;
 
 namespace dense_kkt_detail {
-/// Which factorisation factorise() uses: kAuto = sparse for sparse patterns, else dense.
+/// Which factorisation factorise() uses: kAuto = sparse for sparse patterns and for every order
+/// above 400, else dense.
 enum class Method { kAuto, kSparse, kDense };
 /// Which one a factorisation used (read from the integer workspace after factorise()).
 Method method_used(const int* iw);
