@@ -7,3 +7,7 @@ if(TARGET hetuav_train)
   target_link_libraries(hetuav-bench-plan PRIVATE hetuav_train)
   target_compile_definitions(hetuav-bench-plan PRIVATE HETUAV_BENCH_TORCH)
 endif()
+# Ipopt's own per-solve and per-iteration cost through the adapter (internal header: core/src).
+add_executable(hetuav-bench-ipopt ipopt_floor.cpp)
+target_include_directories(hetuav-bench-ipopt PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
+target_link_libraries(hetuav-bench-ipopt PRIVATE hetuav::core CLI11::CLI11 hetuav_warnings)

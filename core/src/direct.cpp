@@ -141,6 +141,7 @@ void DirectOptions::validate() const {
     throw std::invalid_argument("deadline_ms must be finite and > 0");
   if (!(mrt_common_fraction >= 0.0 && mrt_common_fraction < 1.0))
     throw std::invalid_argument("mrt_common_fraction must be in [0, 1)");
+  if (threads < 1 || threads > 64) throw std::invalid_argument("direct threads must be in 1..64");
 }
 
 DirectPrecoder::DirectPrecoder(DirectOptions options) : options_(options) { options_.validate(); }
@@ -162,30 +163,41 @@ PrecodeReport DirectPrecoder::precode(const PrecodingProblem& problem,
   }
   const auto deadline = deadline_after(t0, options_.deadline_ms);
   const PrecodingProblem np = normalise(problem);
+  // The starts are independent: they run on `threads` threads, the best is picked in start order
+  // (the answer does not depend on the thread count).
+  const std::vector<Start> starts =
+      standard_starts(problem, warm_start, true, true, options_.mrt_common_fraction);
+  struct Outcome {
+    Precoders precoders;
+    Evaluation ev;
+    RefineResult rr;
+  };
+  std::vector<Outcome> outcomes(starts.size());
+  start_pool(options_.threads).run(static_cast<int>(starts.size()), [&](int i) {
+    Outcome& o = outcomes[static_cast<std::size_t>(i)];
+    o.precoders = starts[static_cast<std::size_t>(i)].precoders;
+    o.ev = evaluate(problem, o.precoders);
+    repair_common(problem, o.precoders, o.ev);
+    nlp::SolverOptions so;
+    so.tol = options_.tolerance;
+    so.acceptable_tol = std::max(options_.tolerance, 1e-5);
+    so.max_iter = options_.max_iterations;
+    so.deadline = deadline;
+    so.warm_start = false;
+    o.rr = refine_direct(problem, np, o.precoders, o.ev, so);
+  });
   bool have = false, hit_deadline = false, hit_limit = false;
-  for (const auto& s :
-       standard_starts(problem, warm_start, true, true, options_.mrt_common_fraction)) {
-    Precoders best_here = s.precoders;
-    Evaluation ev = evaluate(problem, best_here);
-    repair_common(problem, best_here, ev);
-    if (!hit_deadline) {
-      nlp::SolverOptions so;
-      so.tol = options_.tolerance;
-      so.acceptable_tol = std::max(options_.tolerance, 1e-5);
-      so.max_iter = options_.max_iterations;
-      so.deadline = deadline;
-      so.warm_start = false;
-      const RefineResult rr = refine_direct(problem, np, best_here, ev, so);
-      r.iterations += rr.iterations;
-      hit_deadline = rr.status == nlp::SolveStatus::kTimeLimit;
-      hit_limit = hit_limit || rr.status == nlp::SolveStatus::kIterationLimit;
-    }
-    r.trace.push_back(ev.objective);
-    if (!have || ev.objective > r.evaluation.objective) {
+  for (std::size_t i = 0; i < starts.size(); ++i) {
+    Outcome& o = outcomes[i];
+    r.iterations += o.rr.iterations;
+    hit_deadline = hit_deadline || o.rr.status == nlp::SolveStatus::kTimeLimit;
+    hit_limit = hit_limit || o.rr.status == nlp::SolveStatus::kIterationLimit;
+    r.trace.push_back(o.ev.objective);
+    if (!have || o.ev.objective > r.evaluation.objective) {
       have = true;
-      r.precoders = std::move(best_here);
-      r.evaluation = std::move(ev);
-      r.message = "best start: " + s.name;
+      r.precoders = std::move(o.precoders);
+      r.evaluation = std::move(o.ev);
+      r.message = "best start: " + starts[i].name;
     }
   }
   r.status = hit_deadline ? PrecodeStatus::kDeadline

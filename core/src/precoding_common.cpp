@@ -5,6 +5,8 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <mutex>
 #include <numbers>
 
 #include "hetuav/baselines.hpp"
@@ -12,6 +14,15 @@
 #include "hetuav/s2dc.hpp"
 
 namespace hetuav::detail {
+
+WorkerPool& start_pool(int threads) {
+  static std::mutex m;
+  static std::map<int, std::unique_ptr<WorkerPool>> pools;
+  std::lock_guard<std::mutex> lock(m);
+  auto& p = pools[threads];
+  if (!p) p = std::make_unique<WorkerPool>(threads);
+  return *p;
+}
 
 std::optional<std::chrono::steady_clock::time_point> deadline_after(
     std::chrono::steady_clock::time_point t0, std::optional<double> ms) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "hetuav/precoder.hpp"
+#include "hetuav/worker_pool.hpp"
 #include "nlp/quad_log_nlp.hpp"
 
 namespace hetuav::detail {
@@ -17,6 +18,10 @@ namespace hetuav::detail {
 using nlp::CMat;
 
 /// The wall-clock deadline `ms` after t0 (none when ms is empty).
+/// The process-wide pool that multistart precoders spread their starts over: one per thread
+/// count, started on first use and kept for the process's lifetime.
+WorkerPool& start_pool(int threads);
+
 std::optional<std::chrono::steady_clock::time_point> deadline_after(
     std::chrono::steady_clock::time_point t0, std::optional<double> ms);
 /// The report of a problem where no UAV serves a GT: every UAV silent, status no_served_gts.
@@ -89,9 +94,9 @@ struct RsmaTerms {
 /// Local refinement by the exact direct NLP over rank-one vectors, started at `pc`; replaces
 /// (pc, ev) when it finds a higher F (implemented in direct.cpp).
 struct RefineResult {
-  nlp::SolveStatus status;
-  int iterations;
-  bool improved;
+  nlp::SolveStatus status = nlp::SolveStatus::kNumericalError;
+  int iterations = 0;
+  bool improved = false;
 };
 RefineResult refine_direct(const PrecodingProblem& problem, const PrecodingProblem& np,
                            Precoders& pc, Evaluation& ev, const nlp::SolverOptions& so);

@@ -6,14 +6,10 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <map>
-#include <memory>
-#include <mutex>
 #include <numbers>
 #include <stdexcept>
 
 #include "hetuav/random.hpp"
-#include "hetuav/worker_pool.hpp"
 #include "nlp/quad_log_nlp.hpp"
 #include "precoding_common.hpp"
 
@@ -495,18 +491,6 @@ Precoders slnr_beams(const PrecodingProblem& problem) {
   }
   return out;
 }
-
-namespace {
-// One pool per thread count, for the process's lifetime (helpers are started once).
-WorkerPool& start_pool(int threads) {
-  static std::mutex m;
-  static std::map<int, std::unique_ptr<WorkerPool>> pools;
-  std::lock_guard<std::mutex> lock(m);
-  auto& p = pools[threads];
-  if (!p) p = std::make_unique<WorkerPool>(threads);
-  return *p;
-}
-}  // namespace
 
 S2dcPrecoder::S2dcPrecoder(S2dcOptions options) : options_(options) { options_.validate(); }
 

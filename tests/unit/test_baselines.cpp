@@ -62,6 +62,33 @@ TEST(Direct, NeverWorseThanItsStartsAndFeasible) {
   }
 }
 
+TEST(Direct, ThreadsDoNotChangeTheAnswer) {
+  for (std::uint64_t t = 0; t < 4; ++t) {
+    const auto prob = two_eve_problem(t % 2 ? 2 : 4, 60 + t);
+    hetuav::DirectOptions o;
+    o.max_iterations = 200;
+    o.threads = 1;
+    const auto r1 = hetuav::DirectPrecoder(o).precode(prob, nullptr);
+    o.threads = 3;
+    const auto r3 = hetuav::DirectPrecoder(o).precode(prob, nullptr);
+    EXPECT_EQ(r1.evaluation.objective, r3.evaluation.objective) << t;
+    EXPECT_EQ(r1.trace, r3.trace) << t;
+    EXPECT_EQ(r1.iterations, r3.iterations) << t;
+    EXPECT_EQ(r1.message, r3.message) << t;
+    EXPECT_EQ(r1.precoders[0].priv, r3.precoders[0].priv) << t;
+  }
+}
+
+TEST(Direct, OptionsAreValidated) {
+  for (int threads : {0, 65}) {
+    hetuav::DirectOptions o;
+    o.threads = threads;
+    EXPECT_THROW(o.validate(), std::invalid_argument) << threads;
+    EXPECT_THROW(hetuav::DirectPrecoder{o}, std::invalid_argument) << threads;
+  }
+  EXPECT_NO_THROW(hetuav::DirectOptions{}.validate());
+}
+
 TEST(Methods, FactoryKnowsEveryMethodAndRejectsOthers) {
   for (const char* m : {"s2dc", "mrt", "zf", "direct"})
     EXPECT_EQ(hetuav::make_precoder(m, {})->name(), m);

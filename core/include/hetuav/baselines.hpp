@@ -29,6 +29,8 @@ struct DirectOptions {
   double tolerance = 1e-7;   ///< Ipopt tol
   std::optional<double> deadline_ms;
   double mrt_common_fraction = 0.3;  ///< common share of the matched-filter start
+  /// Threads the starts are spread over, the caller included (1: serial; same answer).
+  int threads = 2;
   void validate() const;
 };
 

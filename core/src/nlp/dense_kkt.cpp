@@ -430,7 +430,7 @@ void factorise_with(Method method, int* n, int* nz, const int* irn, const int* i
   if (method == Method::kAuto) {
     const double triangle = 0.5 * static_cast<double>(order) * (order + 1);
     method = order > kDenseMaxAutoOrder || *nz <= kSparseDensity * triangle ? Method::kSparse
-                                                                              : Method::kDense;
+                                                                            : Method::kDense;
   }
   const double u = cntl && cntl[0] > 0.0 ? std::min(cntl[0], 0.5) : kDefaultPivotThreshold;
   int neg = 0, zero = 0;

@@ -22,9 +22,10 @@ struct ServerConfig {
   /// bounds concurrent connections; it must exceed solver_workers + solver_queue so that
   /// health checks and /v1/plan are served while every solve slot is taken.
   int http_threads = 32;
-  /// Concurrent Ipopt-based solves (s2dc, direct). Ipopt 3.11 + MUMPS is not thread-safe: the
-  /// adapter serialises the Ipopt calls, so more than 1 overlaps only the non-Ipopt work. Scale
-  /// with processes (replicas behind a proxy) instead.
+  /// Concurrent Ipopt-based solves (s2dc, direct). Each already spreads its starts over two
+  /// threads (one process-wide helper; a solve that finds it busy runs serially), and Ipopt
+  /// solves that need MUMPS (KKT order above 1500) are serialised. Scale with processes
+  /// (replicas behind a proxy) beyond one machine.
   int solver_workers = 1;
   /// Threads one /v1/plan spreads its UAVs over (the request's own thread included; 1: serial).
   /// One request at a time uses the helpers; concurrent plans run on their own threads.
