@@ -251,7 +251,6 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
     result.message = "deadline passed before the solve";
     return result;
   }
-  Ipopt::SmartPtr<Adapter> adapter = new Adapter(nlp, options);
   const long long kkt_order_bound = static_cast<long long>(nlp.n()) + 2LL * nlp.m();
   const bool dense =
       options.linear_solver == LinearSolver::kDense ||
@@ -284,6 +283,10 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
     }
     app = fresh;
   }
+  // Declared after the lock, so released before it: the shared application keeps a reference
+  // to this adapter until its next solve (on another thread, under the mutex), and Ipopt's
+  // reference counts are not atomic.
+  Ipopt::SmartPtr<Adapter> adapter = new Adapter(nlp, options);
   // Every solve starts from Ipopt's defaults: an option one solve set (a warm start's bound
   // pushes) must not carry over to the next solve on this application (the answer would then
   // depend on which thread solved what before).
