@@ -462,7 +462,15 @@ class LifecycleTest(unittest.TestCase):
         try:
             for w in workers:
                 w.start()
-            time.sleep(1.0)
+            # SIGTERM once the traffic is established (21 answers; at most 30 s), not after a fixed
+            # second: under the sanitizers on a loaded 2-core machine, with S2DC solves on both
+            # cores, a second held 20.
+            until = time.monotonic() + 30.0
+            while time.monotonic() < until:
+                with lock:
+                    if results.count(200) > 20:
+                        break
+                time.sleep(0.05)
             srv.signal(signal.SIGTERM)
             self.assertEqual(srv.proc.wait(timeout=60), 0)
             stop.set()
