@@ -2,7 +2,7 @@
 // printed beside the paper's MOSEK figures (../shared/spec/TARGETS.md).
 //
 //   hetuav-bench [--slots N] [--seed S] [--scenarios scale-2,scale-4,...] [--methods s2dc,direct]
-//                [--motion random|expert]
+//                [--motion random|expert] [--warm]
 //
 // Problems come from the environment: the scenario's UAVs fly seeded random moves (--motion
 // random, the default) or the heuristic expert's trajectory (--motion expert: the UAVs reach
@@ -105,6 +105,8 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.penalty_max = v;
     else if (key == "relaxed_phase")
       o.relaxed_phase = v != 0.0;
+    else if (key == "cold_retry_iterations")
+      o.cold_retry_iterations = as_int();
     else if (key == "tolerance")
       o.tolerance = v;
     else
@@ -187,11 +189,16 @@ int main(int argc, char** argv) {
       "threads, ipopt_max_iterations, ipopt_tolerance, ipopt_mu_init, ipopt_warm_duals, "
       "ipopt_warm_mu_init, cholesky, polish, polish_max_iterations, polish_warm_start, "
       "polish_mu_init, extrapolate, penalty_initial, penalty_growth, penalty_max, relaxed_phase, "
-      "tolerance)");
+      "tolerance, cold_retry_iterations)");
   int population = 0;
   app.add_option("--population", population,
                  "Instead of the scenario table: S2DC against the direct NLP and the matched "
                  "filter on N random problems of issue 3's population (seeds 7000...)");
+  bool warm = false;
+  app.add_flag("--warm", warm,
+               "Solve each scenario's slots in order, each warm-started from the same method's "
+               "answer of the previous slot carried over to the new association (as the "
+               "environment and the harness do); default: every slot cold");
   bool trace = false;
   app.add_flag("--trace", trace,
                "Per problem, print S2DC's stages to stderr (per start: DC steps, Ipopt "
@@ -208,8 +215,10 @@ int main(int argc, char** argv) {
   }
   if (population > 0) return run_population(population, s2dc_options, trace);
   std::printf(
-      "# precode benchmark: %d slot(s) per scenario, seed %llu, %s motion, median ms per slot\n",
-      slots, static_cast<unsigned long long>(seed), motion.c_str());
+      "# precode benchmark: %d slot(s) per scenario, seed %llu, %s motion, %s, median ms per "
+      "slot\n",
+      slots, static_cast<unsigned long long>(seed), motion.c_str(),
+      warm ? "warm-started from the previous slot" : "cold starts");
   std::printf("| scenario | served GTs | paper S2DC ms | target ms (1/20) |");
   for (const auto& m : method_list)
     std::printf(" %s ms median / p90 / iters | %s mean F |", m.c_str(), m.c_str());
@@ -242,19 +251,26 @@ int main(int argc, char** argv) {
     for (const auto& m : method_list) {
       std::vector<double> ms;
       double fsum = 0.0, isum = 0.0;
+      Precoders previous;
+      const PrecodingProblem* previous_problem = nullptr;
       for (const auto& p : problems) {
+        Precoders w;
+        if (warm && previous_problem) w = carry_over(p, previous_problem->served, previous);
         std::unique_ptr<Precoder> pre =
             m == "s2dc" ? std::make_unique<S2dcPrecoder>(s2dc_options) : make_precoder(m, {});
         S2dcDiagnostics diag;
         auto* s2dc = trace ? dynamic_cast<S2dcPrecoder*>(pre.get()) : nullptr;
         const auto t0 = std::chrono::steady_clock::now();
-        const auto rep = s2dc ? s2dc->precode(p, nullptr, &diag) : pre->precode(p, nullptr);
+        const Precoders* ws = warm && previous_problem ? &w : nullptr;
+        const auto rep = s2dc ? s2dc->precode(p, ws, &diag) : pre->precode(p, ws);
         if (s2dc) print_trace(stderr, name, p, rep, diag);
         ms.push_back(
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                 .count());
         fsum += rep.evaluation.objective;
         isum += rep.iterations;
+        previous = rep.precoders;
+        previous_problem = &p;
       }
       const double med = median(ms);
       if (m == "s2dc") s2dc_ms = med;

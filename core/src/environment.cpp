@@ -86,14 +86,13 @@ PrecodingProblem Environment::problem_at(const std::vector<Vec2>& positions, int
   return make_problem(sc.params, sc.uavs, positions, sc.gts, sc.eves, std::move(ch), assoc.served);
 }
 
-namespace {
-// Carries the previous slot's precoders over to the new association: the common stream of each
-// UAV and the private stream of every GT the same UAV still serves; new GTs start at zero.
 Precoders carry_over(const PrecodingProblem& now,
                      const std::vector<std::vector<int>>& served_before, const Precoders& before) {
   Precoders w = zero_precoders(now);
   for (std::size_t k = 0; k < w.size(); ++k) {
-    if (k >= before.size() || now.served[k].empty() || served_before[k].empty()) continue;
+    if (k >= before.size() || k >= served_before.size() || now.served[k].empty() ||
+        served_before[k].empty())
+      continue;
     w[k].common = before[k].common;
     for (std::size_t j = 0; j < now.served[k].size(); ++j) {
       const auto it = std::find(served_before[k].begin(), served_before[k].end(), now.served[k][j]);
@@ -103,7 +102,6 @@ Precoders carry_over(const PrecodingProblem& now,
   }
   return w;
 }
-}  // namespace
 
 StepResult Environment::step(const std::vector<int>& action_indices) {
   if (!started_) throw std::logic_error("Environment::step before reset");

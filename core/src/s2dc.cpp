@@ -8,6 +8,7 @@
 #include <limits>
 #include <numbers>
 #include <stdexcept>
+#include <utility>
 
 #include "hetuav/random.hpp"
 #include "nlp/quad_log_nlp.hpp"
@@ -279,6 +280,11 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
   // surrogate with the same flags has the same layout, and its solve starts from them.
   std::optional<nlp::Multipliers> duals;
   std::vector<std::vector<bool>> duals_flags;
+  // Cold retry: a step whose solve started from the previous step's multipliers or stopped at
+  // Ipopt's iteration limit, and whose answer was rejected, is solved once more from Ipopt's
+  // cold barrier with a larger iteration budget before the start gives up on it (such a step
+  // ending a start early was the main way S2DC fell short of the direct NLP).
+  bool cold_retry = false;
   for (int l = 0; l < max_iterations; ++l) {
     if (deadline && Clock::now() >= *deadline) {
       out.hit_deadline = true;
@@ -313,12 +319,22 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     nlp::SolverOptions so;
     so.tol = o.ipopt_tolerance;
     so.mu_init = o.ipopt_mu_init;
-    if (o.ipopt_warm_duals && duals && flags == duals_flags) {
+    // This solve is the cold retry of the previous attempt (one retry per step).
+    const bool retrying = std::exchange(cold_retry, false);
+    const bool warm_duals = o.ipopt_warm_duals && duals && flags == duals_flags && !retrying;
+    if (warm_duals) {
       so.warm_multipliers = duals;
       so.mu_init = o.ipopt_warm_mu_init;
     }
     so.acceptable_tol = std::max(o.ipopt_tolerance, 1e-6);
-    so.max_iter = o.ipopt_max_iterations;
+    so.max_iter = retrying ? o.cold_retry_iterations : o.ipopt_max_iterations;
+    // Whether a rejected or failed answer of this solve earns a cold retry.
+    auto retry_cold = [&](nlp::SolveStatus st) {
+      if (retrying || o.cold_retry_iterations <= 0) return false;
+      if (!warm_duals && st != nlp::SolveStatus::kIterationLimit) return false;
+      cold_retry = true;
+      return true;
+    };
     so.deadline = deadline;
     std::vector<double> x0(static_cast<std::size_t>(sg.nlp->n()));
     sg.nlp->start(x0.data());
@@ -341,6 +357,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
         drop_trial();
         continue;
       }
+      if (retry_cold(res.status)) continue;
       out.trace.stop_reason = std::string("solver failed: ") + nlp::to_string(res.status);
       break;
     }
@@ -371,6 +388,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
         continue;
       }
       if (end_relaxed_phase(rank_residual(it) <= o.rank_tolerance)) continue;
+      if (retry_cold(res.status)) continue;
       out.trace.stop_reason = "step did not improve the penalised objective";
       out.converged = true;
       break;
@@ -460,6 +478,8 @@ void S2dcOptions::validate() const {
   if (!(ipopt_tolerance > 0.0)) throw std::invalid_argument("ipopt_tolerance must be > 0");
   if (!(ipopt_mu_init > 0.0)) throw std::invalid_argument("ipopt_mu_init must be > 0");
   if (!(ipopt_warm_mu_init > 0.0)) throw std::invalid_argument("ipopt_warm_mu_init must be > 0");
+  if (cold_retry_iterations < 0 || cold_retry_iterations > 10000)
+    throw std::invalid_argument("cold_retry_iterations must be in 0..10000");
 }
 
 Precoders slnr_beams(const PrecodingProblem& problem) {

@@ -420,6 +420,23 @@ TEST(S2dc, PopulationAgainstMatchedFilterAndDirectNlp) {
   EXPECT_GE(s.s2dc_ge_direct, 0.75 * count);
 }
 
+// Population instances 33, 43 and 52: a DC step whose warm-multiplier solve stopped at Ipopt's
+// iteration limit was rejected and ended the start that leads to the best answer, so S2DC ended
+// at 2.99 / 2.80 / 4.30 against the direct NLP's 4.68 / 3.38 / 4.66 (03ea351). Solved once
+// more from Ipopt's cold barrier, the step is accepted and the start goes on (5.45 / 4.91 /
+// 6.11 on this machine).
+TEST(S2dc, ColdRetryOfARejectedStepReachesTheDirectNlp) {
+  for (const int t : {33, 43, 52}) {
+    const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + t);
+    const double f_s2dc = hetuav::S2dcPrecoder().precode(p, nullptr).evaluation.objective;
+    const double f_direct = hetuav::DirectPrecoder().precode(p, nullptr).evaluation.objective;
+    EXPECT_GE(f_s2dc, f_direct * (1.0 - hetuav::kPopulationTolerance)) << "instance " << t;
+  }
+  hetuav::S2dcOptions o;
+  o.cold_retry_iterations = -1;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+}
+
 }  // namespace
 
 // ---- solver faults: Ipopt failing or stopping at its iteration limit --------------------------
@@ -475,7 +492,8 @@ TEST(SolverFaults, EveryThirdConvexStepFailing) {
 
 TEST(SolverFaults, IpoptAtItsIterationLimitEveryStep) {
   hetuav::S2dcOptions o;
-  o.ipopt_max_iterations = 1;  // every convex step stops at Ipopt's limit with a point
+  o.ipopt_max_iterations = 1;   // every convex step stops at Ipopt's limit with a point
+  o.cold_retry_iterations = 1;  // and so does the cold retry of a rejected one
   o.polish_max_iterations = 1;
   for (std::uint64_t t = 0; t < 6; ++t) {
     const auto prob = random_problem(920 + t);

@@ -89,4 +89,10 @@ Vec2 clip_to_area(const ModelParams& params, const Vec2& p);
 MoveResult apply_moves(const ModelParams& params, const std::vector<Vec2>& positions,
                        const std::vector<Action>& actions);
 
+/// The warm start of a slot: the previous slot's precoders carried over to the new association
+/// (the common stream of each UAV and the private stream of every GT the same UAV still serves;
+/// GTs it did not serve before start at zero). `before` may be empty (then all zero).
+Precoders carry_over(const PrecodingProblem& now,
+                     const std::vector<std::vector<int>>& served_before, const Precoders& before);
+
 }  // namespace hetuav

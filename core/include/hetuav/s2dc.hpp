@@ -19,7 +19,8 @@
 //   switched off (W_c = 0, so Rc_i = Rc_e = 0 and the constraint holds); a GT whose private
 //   secrecy is clipped at 0 contributes 0 (the tight minorant of [x]+ there). Every surrogate is
 //   therefore a minorant of the true objective, tight at the iterate: the true penalised
-//   objective never decreases (steps that would decrease it are rejected and end the start).
+//   objective never decreases (steps that would decrease it are rejected and end the start,
+//   once the escape step, the end of the relaxed phase and a cold re-solve have been tried).
 //   Exception: at F = 0 clipped private terms keep their unclipped rates (a looser minorant) so
 //   the iterations can leave the flat region; F cannot fall below 0 there.
 // - Rank one: the objective adds mu * sum_W (v^H W v - tr W) with v the principal eigenvector of
@@ -96,6 +97,10 @@ struct S2dcOptions {
   /// same layout (same streams on), with Ipopt's barrier at ipopt_warm_mu_init.
   bool ipopt_warm_duals = true;
   double ipopt_warm_mu_init = 1e-5;
+  /// A step whose answer is rejected (or whose solve fails) after a warm-multiplier start or
+  /// at Ipopt's iteration limit is solved once more from Ipopt's cold barrier (ipopt_mu_init)
+  /// with this iteration budget before the start stops; 0: no retry.
+  int cold_retry_iterations = 150;
   void validate() const;  ///< throws std::invalid_argument naming the bad field
 };
 
