@@ -105,6 +105,8 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.penalty_max = v;
     else if (key == "relaxed_phase")
       o.relaxed_phase = v != 0.0;
+    else if (key == "polish_candidates")
+      o.polish_candidates = as_int();
     else if (key == "cold_retry_iterations")
       o.cold_retry_iterations = as_int();
     else if (key == "tolerance")
@@ -189,7 +191,7 @@ int main(int argc, char** argv) {
       "threads, ipopt_max_iterations, ipopt_tolerance, ipopt_mu_init, ipopt_warm_duals, "
       "ipopt_warm_mu_init, cholesky, polish, polish_max_iterations, polish_warm_start, "
       "polish_mu_init, extrapolate, penalty_initial, penalty_growth, penalty_max, relaxed_phase, "
-      "tolerance, cold_retry_iterations)");
+      "tolerance, cold_retry_iterations, polish_candidates)");
   int population = 0;
   app.add_option("--population", population,
                  "Instead of the scenario table: S2DC against the direct NLP and the matched "

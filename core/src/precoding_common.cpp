@@ -190,12 +190,9 @@ Iterate iterate_from(const PrecodingProblem& original, const Precoders& pc, int 
   return it;
 }
 
-namespace {
-// True when two precoder sets are the same beams (to rounding): e.g. null-steering that fell
-// back to the matched filter for every UAV (M <= |E_k|) duplicates the matched-filter start.
-bool same_beams(const Precoders& a, const Precoders& b) {
-  auto close = [](const CVec& x, const CVec& y) {
-    return (x - y).norm() <= 1e-12 * std::max({x.norm(), y.norm(), 1e-300});
+bool same_beams(const Precoders& a, const Precoders& b, double relative) {
+  auto close = [relative](const CVec& x, const CVec& y) {
+    return (x - y).norm() <= relative * std::max({x.norm(), y.norm(), 1e-300});
   };
   if (a.size() != b.size()) return false;
   for (std::size_t k = 0; k < a.size(); ++k) {
@@ -205,7 +202,6 @@ bool same_beams(const Precoders& a, const Precoders& b) {
   }
   return true;
 }
-}  // namespace
 
 std::vector<Start> standard_starts(const PrecodingProblem& problem, const Precoders* warm,
                                    bool slnr, bool mrt, double mrt_common_fraction) {

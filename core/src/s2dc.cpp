@@ -472,6 +472,8 @@ void S2dcOptions::validate() const {
   if (finalists < 1) throw std::invalid_argument("finalists must be >= 1");
   if (threads < 1 || threads > 64) throw std::invalid_argument("threads must be in 1..64");
   if (polish_max_iterations < 1) throw std::invalid_argument("polish_max_iterations must be >= 1");
+  if (polish_candidates < 1 || polish_candidates > 16)
+    throw std::invalid_argument("polish_candidates must be in 1..16");
   if (!(polish_mu_init > 0.0 && std::isfinite(polish_mu_init)))
     throw std::invalid_argument("polish_mu_init must be finite and > 0");
   if (ipopt_max_iterations < 1) throw std::invalid_argument("ipopt_max_iterations must be >= 1");
@@ -621,17 +623,30 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     }
   });
   deadline_hit = deadline_hit || any_deadline();
-  std::size_t best = 0;
-  for (std::size_t i = 0; i < outcomes.size(); ++i)
-    if (outcomes[i].best_ev.objective > outcomes[best].best_ev.objective) best = i;
-  StartOutcome& o = outcomes[best];
-  r.precoders = o.best;
-  r.evaluation = o.best_ev;
-  r.rank_one_residual = o.best_residual;
-  r.iterations = o.iterations;
-  r.trace = o.recovered;
-  r.status = o.converged ? PrecodeStatus::kConverged : PrecodeStatus::kMaxIterations;
-  r.message = "start " + o.trace.start + ": " + o.trace.stop_reason;
+  // Outcomes by their best F (ties: the earlier start), repeats of an answer dropped.
+  std::vector<std::size_t> ranked(outcomes.size());
+  for (std::size_t i = 0; i < ranked.size(); ++i) ranked[i] = i;
+  std::stable_sort(ranked.begin(), ranked.end(), [&](std::size_t a, std::size_t b) {
+    return outcomes[a].best_ev.objective > outcomes[b].best_ev.objective;
+  });
+  std::size_t best = ranked.front();
+  // Stage 3: the direct NLP polishes the `polish_candidates` best answers (on the pool, so the
+  // second costs no wall time on two threads); the best polished answer wins.
+  struct Polished {
+    Precoders pc;
+    Evaluation ev;
+    RefineResult rr;
+  };
+  std::vector<std::size_t> candidates;
+  for (const std::size_t i : ranked) {
+    if (candidates.size() >= static_cast<std::size_t>(options_.polish_candidates)) break;
+    const bool repeat = std::any_of(candidates.begin(), candidates.end(), [&](std::size_t c) {
+      return same_beams(outcomes[c].best, outcomes[i].best, 1e-6);
+    });
+    if (!repeat) candidates.push_back(i);
+  }
+  std::vector<Polished> polished;
+  std::size_t chosen = 0;  // index into candidates / polished
   if (options_.polish && !deadline_hit) {
     nlp::SolverOptions so;
     so.tol = 1e-7;
@@ -641,19 +656,40 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     so.warm_start = options_.polish_warm_start;
     if (options_.polish_warm_start) so.mu_init = options_.polish_mu_init;
     const auto t_polish = Clock::now();
-    const RefineResult rr = refine_direct(problem, np, r.precoders, r.evaluation, so);
+    polished.resize(candidates.size());
+    pool.run(static_cast<int>(candidates.size()), [&](int c) {
+      Polished& pl = polished[static_cast<std::size_t>(c)];
+      const StartOutcome& from = outcomes[candidates[static_cast<std::size_t>(c)]];
+      pl.pc = from.best;
+      pl.ev = from.best_ev;
+      pl.rr = refine_direct(problem, np, pl.pc, pl.ev, so);
+    });
+    for (std::size_t c = 1; c < polished.size(); ++c)
+      if (polished[c].ev.objective > polished[chosen].ev.objective) chosen = c;
+    best = candidates[chosen];
     if (diagnostics) {
-      diagnostics->polish_ipopt_iterations = rr.iterations;
+      for (const auto& pl : polished) diagnostics->polish_ipopt_iterations += pl.rr.iterations;
       diagnostics->polish_ms =
           std::chrono::duration<double, std::milli>(Clock::now() - t_polish).count();
-      diagnostics->polish_improved = rr.improved;
+      diagnostics->polish_improved = polished[chosen].rr.improved;
     }
-    deadline_hit = rr.status == nlp::SolveStatus::kTimeLimit;
-    if (rr.improved) {
-      r.trace.push_back(r.evaluation.objective);
-      r.rank_one_residual = 0.0;
-      r.message += "; polished by the direct NLP";
-    }
+    for (const auto& pl : polished)
+      deadline_hit = deadline_hit || pl.rr.status == nlp::SolveStatus::kTimeLimit;
+  }
+  StartOutcome& o = outcomes[best];
+  r.precoders = o.best;
+  r.evaluation = o.best_ev;
+  r.rank_one_residual = o.best_residual;
+  r.iterations = o.iterations;
+  r.trace = o.recovered;
+  r.status = o.converged ? PrecodeStatus::kConverged : PrecodeStatus::kMaxIterations;
+  r.message = "start " + o.trace.start + ": " + o.trace.stop_reason;
+  if (!polished.empty() && polished[chosen].rr.improved) {
+    r.precoders = std::move(polished[chosen].pc);
+    r.evaluation = std::move(polished[chosen].ev);
+    r.trace.push_back(r.evaluation.objective);
+    r.rank_one_residual = 0.0;
+    r.message += "; polished by the direct NLP";
   }
   for (auto& out : outcomes) {
     out.trace.final_objective = out.best_ev.objective;

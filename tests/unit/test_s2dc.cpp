@@ -420,13 +420,14 @@ TEST(S2dc, PopulationAgainstMatchedFilterAndDirectNlp) {
   EXPECT_GE(s.s2dc_ge_direct, 0.75 * count);
 }
 
-// Population instances 33, 43 and 52: a DC step whose warm-multiplier solve stopped at Ipopt's
-// iteration limit was rejected and ended the start that leads to the best answer, so S2DC ended
-// at 2.99 / 2.80 / 4.30 against the direct NLP's 4.68 / 3.38 / 4.66 (03ea351). Solved once
-// more from Ipopt's cold barrier, the step is accepted and the start goes on (5.45 / 4.91 /
-// 6.11 on this machine).
-TEST(S2dc, ColdRetryOfARejectedStepReachesTheDirectNlp) {
-  for (const int t : {33, 43, 52}) {
+// Population instances where S2DC fell short of the direct NLP. 33, 43, 52: a DC step whose
+// warm-multiplier solve stopped at Ipopt's iteration limit was rejected and ended the start
+// that leads to the best answer (2.99 / 2.80 / 4.30 against the direct NLP's 4.68 / 3.38 /
+// 4.66 at 03ea351); re-solved from Ipopt's cold barrier the step is accepted and the start
+// goes on (5.45 / 4.91 / 6.11 here). 1: the best DC answer polishes to a lower local optimum
+// than the second best (4.22 against 4.38; polishing both: 4.41).
+TEST(S2dc, ReachesTheDirectNlpWhereItFellShort) {
+  for (const int t : {1, 33, 43, 52}) {
     const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + t);
     const double f_s2dc = hetuav::S2dcPrecoder().precode(p, nullptr).evaluation.objective;
     const double f_direct = hetuav::DirectPrecoder().precode(p, nullptr).evaluation.objective;
@@ -434,6 +435,9 @@ TEST(S2dc, ColdRetryOfARejectedStepReachesTheDirectNlp) {
   }
   hetuav::S2dcOptions o;
   o.cold_retry_iterations = -1;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o = {};
+  o.polish_candidates = 0;
   EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 

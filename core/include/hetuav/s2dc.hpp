@@ -79,6 +79,9 @@ struct S2dcOptions {
   /// kept only if it raises F (a local polish; DC steps converge linearly near the optimum).
   bool polish = true;
   int polish_max_iterations = 300;
+  /// Answers the polish starts from: the best distinct answers of this many starts, polished
+  /// concurrently on `threads` threads; the best polished answer is returned.
+  int polish_candidates = 2;
   /// The polish starts at the S2DC answer with small bound pushes and Ipopt's barrier at
   /// polish_mu_init (it then stays near that local optimum); false: Ipopt's cold defaults
   /// (bound push 1e-2, mu_init 0.1), which move the start away first. On issue 3's first 20
