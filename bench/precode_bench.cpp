@@ -105,6 +105,8 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.penalty_max = v;
     else if (key == "relaxed_phase")
       o.relaxed_phase = v != 0.0;
+    else if (key == "common_finalist")
+      o.common_finalist = v != 0.0;
     else if (key == "polish_candidates")
       o.polish_candidates = as_int();
     else if (key == "cold_retry_iterations")
@@ -142,12 +144,13 @@ void print_trace(std::FILE* out, const std::string& scenario, const PrecodingPro
 
 // S2DC vs the direct NLP and MRT on the random population: how often S2DC is at least as good,
 // mean and worst F ratios, median times.
-int run_population(int count, const S2dcOptions& options, bool trace) {
+int run_population(int count, int first, const S2dcOptions& options, bool trace) {
   std::printf(
       "| instance | K | M | served | eves | s2dc F | direct F | mrt F | s2dc ms | direct ms |\n"
       "|---|---|---|---|---|---|---|---|---|---|\n");
-  const PopulationSummary s =
-      compare_on_population(count, options, [&](const PopulationInstance& in) {
+  const PopulationSummary s = compare_on_population(
+      count, options,
+      [&](const PopulationInstance& in) {
         const PrecodingProblem& p = *in.problem;
         if (trace) {
           print_trace(stderr, "instance " + std::to_string(in.index), p, in.s2dc, in.diagnostics);
@@ -159,7 +162,8 @@ int run_population(int count, const S2dcOptions& options, bool trace) {
                     in.direct.evaluation.objective, in.mrt.evaluation.objective, in.s2dc.solve_ms,
                     in.direct.solve_ms);
         std::fflush(stdout);
-      });
+      },
+      first);
   std::printf(
       "\npopulation of %d: S2DC >= MRT on %d, >= direct on %d; F ratio to direct mean %.3f, "
       "worst %.3f; median ms S2DC %.1f, direct %.1f\n",
@@ -191,11 +195,16 @@ int main(int argc, char** argv) {
       "threads, ipopt_max_iterations, ipopt_tolerance, ipopt_mu_init, ipopt_warm_duals, "
       "ipopt_warm_mu_init, cholesky, polish, polish_max_iterations, polish_warm_start, "
       "polish_mu_init, extrapolate, penalty_initial, penalty_growth, penalty_max, relaxed_phase, "
-      "tolerance, cold_retry_iterations, polish_candidates)");
+      "tolerance, cold_retry_iterations, polish_candidates, common_finalist)");
   int population = 0;
   app.add_option("--population", population,
                  "Instead of the scenario table: S2DC against the direct NLP and the matched "
                  "filter on N random problems of issue 3's population (seeds 7000...)");
+  int population_first = 0;
+  app.add_option("--population-first", population_first,
+                 "First instance of --population (seed 7000 + it)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   bool warm = false;
   app.add_flag("--warm", warm,
                "Solve each scenario's slots in order, each warm-started from the same method's "
@@ -215,7 +224,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "hetuav-bench: --s2dc: %s\n", e.what());
     return 2;
   }
-  if (population > 0) return run_population(population, s2dc_options, trace);
+  if (population > 0) return run_population(population, population_first, s2dc_options, trace);
   std::printf(
       "# precode benchmark: %d slot(s) per scenario, seed %llu, %s motion, %s, median ms per "
       "slot\n",

@@ -26,8 +26,9 @@ double ratio(double f, double other) { return other > 1e-9 ? f / other : 1.0; }
 
 PopulationSummary compare_on_population(
     int count, const S2dcOptions& options,
-    const std::function<void(const PopulationInstance&)>& on_instance) {
+    const std::function<void(const PopulationInstance&)>& on_instance, int first) {
   if (count < 1) throw std::invalid_argument("population count must be >= 1");
+  if (first < 0) throw std::invalid_argument("population first instance must be >= 0");
   S2dcPrecoder s2dc(options);
   DirectPrecoder direct;
   MrtPrecoder mrt;
@@ -35,7 +36,7 @@ PopulationSummary compare_on_population(
   sum.count = count;
   sum.worst_ratio_direct = 1e300;
   std::vector<double> ms_s2dc, ms_direct;
-  for (int t = 0; t < count; ++t) {
+  for (int t = first; t < first + count; ++t) {
     const PrecodingProblem p = random_precoding_problem(7000 + static_cast<std::uint64_t>(t));
     PopulationInstance in;
     in.index = t;

@@ -587,12 +587,33 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
     return promise(outcomes[a]) > promise(outcomes[b]);
   });
+  std::vector<std::size_t> picked(
+      order.begin(),
+      order.begin() + static_cast<std::ptrdiff_t>(
+                          std::min(order.size(), static_cast<std::size_t>(options_.finalists))));
+  // One finalist with a common stream: such a start climbs slowly in the probe (its common
+  // stream serves several GTs, so its iterate stays of higher rank), and without it the
+  // common-stream optima are never reached (population instance 99: the three common-off starts
+  // end at 1.48, the direct NLP from the matched filter with a common stream at 4.42).
+  auto has_common = [&](std::size_t i) {
+    const Iterate& it = outcomes[i].it;
+    return std::any_of(it.begin(), it.end(), [](const auto& uav) {
+      return !uav.empty() && uav.front().squaredNorm() > 0.0;
+    });
+  };
+  if (options_.common_finalist && picked.size() >= 2 &&
+      std::none_of(picked.begin(), picked.end(), has_common)) {
+    for (std::size_t f = picked.size(); f < order.size(); ++f) {
+      if (has_common(order[f])) {
+        picked.back() = order[f];
+        break;
+      }
+    }
+  }
   std::vector<std::size_t> go_on;
-  for (std::size_t f = 0; f < std::min(order.size(), static_cast<std::size_t>(options_.finalists));
-       ++f) {
-    const StartOutcome& o = outcomes[order[f]];
-    if (!deadline_hit && !o.converged && o.iterations < options_.max_iterations)
-      go_on.push_back(order[f]);
+  for (const std::size_t i : picked) {
+    const StartOutcome& o = outcomes[i];
+    if (!deadline_hit && !o.converged && o.iterations < options_.max_iterations) go_on.push_back(i);
   }
   pool.run(static_cast<int>(go_on.size()), [&](int f) {
     StartOutcome& o = outcomes[go_on[static_cast<std::size_t>(f)]];

@@ -425,9 +425,10 @@ TEST(S2dc, PopulationAgainstMatchedFilterAndDirectNlp) {
 // that leads to the best answer (2.99 / 2.80 / 4.30 against the direct NLP's 4.68 / 3.38 /
 // 4.66 at 03ea351); re-solved from Ipopt's cold barrier the step is accepted and the start
 // goes on (5.45 / 4.91 / 6.11 here). 1: the best DC answer polishes to a lower local optimum
-// than the second best (4.22 against 4.38; polishing both: 4.41).
+// than the second best (4.22 against 4.38; polishing both: 4.41). 99: no start with a common
+// stream was among the finalists (1.48 against 4.42; with one: 4.89).
 TEST(S2dc, ReachesTheDirectNlpWhereItFellShort) {
-  for (const int t : {1, 33, 43, 52}) {
+  for (const int t : {1, 33, 43, 52, 99}) {
     const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + t);
     const double f_s2dc = hetuav::S2dcPrecoder().precode(p, nullptr).evaluation.objective;
     const double f_direct = hetuav::DirectPrecoder().precode(p, nullptr).evaluation.objective;

@@ -33,8 +33,9 @@ struct PopulationSummary {
 
 /// Runs the three precoders (S2DC with `options`, the direct NLP and the matched filter with
 /// their defaults) on `count` >= 1 instances; `on_instance`, when set, sees each one as it ends.
+/// `first`: the index of the first instance (instances first .. first + count - 1).
 PopulationSummary compare_on_population(
     int count, const S2dcOptions& options,
-    const std::function<void(const PopulationInstance&)>& on_instance = {});
+    const std::function<void(const PopulationInstance&)>& on_instance = {}, int first = 0);
 
 }  // namespace hetuav

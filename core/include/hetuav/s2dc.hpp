@@ -71,6 +71,9 @@ struct S2dcOptions {
   /// better of their best rank-one F and their SDR iterate's F). A start with a common stream
   /// often climbs slowly at first and ends far above the others, so one finalist is myopic.
   int finalists = 3;
+  /// With finalists >= 2: when no finalist still has a common stream on after the probe, the
+  /// most promising start that has one replaces the last finalist.
+  bool common_finalist = true;
   /// Threads one call spreads the starts of a stage over, the caller included (1: serial). The
   /// starts are independent, so the answer does not depend on it; helpers are process-wide and
   /// a call that finds them busy (another call is using them) runs its starts serially.
