@@ -266,13 +266,16 @@ int main(int argc, char** argv) {
       const PrecodingProblem* previous_problem = nullptr;
       for (const auto& p : problems) {
         Precoders w;
-        if (warm && previous_problem) w = carry_over(p, previous_problem->served, previous);
+        const Precoders* ws = nullptr;
+        if (warm && previous_problem) {
+          w = carry_over(p, previous_problem->served, previous);
+          ws = &w;
+        }
         std::unique_ptr<Precoder> pre =
             m == "s2dc" ? std::make_unique<S2dcPrecoder>(s2dc_options) : make_precoder(m, {});
         S2dcDiagnostics diag;
         auto* s2dc = trace ? dynamic_cast<S2dcPrecoder*>(pre.get()) : nullptr;
         const auto t0 = std::chrono::steady_clock::now();
-        const Precoders* ws = warm && previous_problem ? &w : nullptr;
         const auto rep = s2dc ? s2dc->precode(p, ws, &diag) : pre->precode(p, ws);
         if (s2dc) print_trace(stderr, name, p, rep, diag);
         ms.push_back(

@@ -16,10 +16,6 @@ double median(std::vector<double> v) {
   return n == 0 ? 0.0 : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
 }
 
-bool at_least(double f, double other) {
-  return f >= other - kPopulationTolerance * std::max(1.0, other);
-}
-
 double ratio(double f, double other) { return other > 1e-9 ? f / other : 1.0; }
 
 }  // namespace
@@ -46,8 +42,8 @@ PopulationSummary compare_on_population(
     in.mrt = mrt.precode(p, nullptr);
     const double fs = in.s2dc.evaluation.objective, fd = in.direct.evaluation.objective;
     const double fm = in.mrt.evaluation.objective;
-    in.s2dc_ge_mrt = at_least(fs, fm);
-    in.s2dc_ge_direct = at_least(fs, fd);
+    in.s2dc_ge_mrt = at_least_as_good(fs, fm);
+    in.s2dc_ge_direct = at_least_as_good(fs, fd);
     sum.s2dc_ge_mrt += in.s2dc_ge_mrt;
     sum.s2dc_ge_direct += in.s2dc_ge_direct;
     sum.mean_ratio_mrt += ratio(fs, fm) / count;

@@ -51,11 +51,12 @@ void repair_common(const PrecodingProblem& problem, Precoders& pc, Evaluation& e
 /// deterministic perturbation so an SDR can leave rank one. Scaled into the budget.
 Iterate iterate_from(const PrecodingProblem& original, const Precoders& pc, int columns);
 
-/// A named starting point.
 /// True when two precoder sets are the same beams to `relative` (per stream, of the larger
 /// norm): e.g. null-steering that fell back to the matched filter for every UAV (M <= |E_k|)
 /// duplicates the matched-filter start.
 bool same_beams(const Precoders& a, const Precoders& b, double relative = 1e-12);
+
+/// A named starting point.
 struct Start {
   std::string name;
   Precoders precoders;

@@ -432,7 +432,8 @@ TEST(S2dc, ReachesTheDirectNlpWhereItFellShort) {
     const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + t);
     const double f_s2dc = hetuav::S2dcPrecoder().precode(p, nullptr).evaluation.objective;
     const double f_direct = hetuav::DirectPrecoder().precode(p, nullptr).evaluation.objective;
-    EXPECT_GE(f_s2dc, f_direct * (1.0 - hetuav::kPopulationTolerance)) << "instance " << t;
+    EXPECT_TRUE(hetuav::at_least_as_good(f_s2dc, f_direct))
+        << "instance " << t << ": S2DC " << f_s2dc << ", direct NLP " << f_direct;
   }
   hetuav::S2dcOptions o;
   o.cold_retry_iterations = -1;

@@ -13,6 +13,9 @@ namespace hetuav {
 
 /// "At least as good": F_s2dc >= F_other - kPopulationTolerance * max(1, F_other).
 inline constexpr double kPopulationTolerance = 1e-6;
+inline bool at_least_as_good(double f, double other) {
+  return f >= other - kPopulationTolerance * (other > 1.0 ? other : 1.0);
+}
 
 struct PopulationInstance {
   int index = 0;  ///< t (seed 7000 + t)
