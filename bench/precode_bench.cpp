@@ -113,6 +113,8 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.cold_retry_iterations = as_int();
     else if (key == "tolerance")
       o.tolerance = v;
+    else if (key == "revive_common_fraction")
+      o.revive_common_fraction = v;
     else
       throw std::invalid_argument("unknown option '" + key + "'");
   }
@@ -195,7 +197,8 @@ int main(int argc, char** argv) {
       "threads, ipopt_max_iterations, ipopt_tolerance, ipopt_mu_init, ipopt_warm_duals, "
       "ipopt_warm_mu_init, cholesky, polish, polish_max_iterations, polish_warm_start, "
       "polish_mu_init, extrapolate, penalty_initial, penalty_growth, penalty_max, relaxed_phase, "
-      "tolerance, cold_retry_iterations, polish_candidates, common_finalist)");
+      "tolerance, cold_retry_iterations, polish_candidates, common_finalist, "
+      "revive_common_fraction)");
   int population = 0;
   app.add_option("--population", population,
                  "Instead of the scenario table: S2DC against the direct NLP and the matched "

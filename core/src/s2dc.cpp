@@ -205,6 +205,37 @@ void sanitise_common(const PrecodingProblem& np, Iterate& it, Evaluation& ev) {
   if (changed) ev = evaluate_gains(np, gains_of_iterate(np, it));
 }
 
+// Unit direction of UAV k's common stream that favours its GTs over its Eves: the principal
+// generalised eigenvector of (sum_i h_i h_i^H, I + sum_e g_e g_e^H) (noise-normalised channels),
+// by power iteration on B^{-1} A (only a trial direction: the step reshapes W_c). Empty when the
+// UAV serves no GT.
+CVec common_direction(const PrecodingProblem& np, int k) {
+  const auto uk = static_cast<std::size_t>(k);
+  if (np.served[uk].empty()) return {};
+  const int M = np.antennas;
+  CMat A = CMat::Zero(M, M);
+  CVec v = CVec::Zero(M);
+  for (int i : np.served[uk]) {
+    const CVec& h = np.channels.gt[uk][static_cast<std::size_t>(i)];
+    A += h * h.adjoint();
+    v += h;
+  }
+  CMat B = CMat::Identity(M, M);
+  for (int e : np.eves_of(k)) {
+    const CVec& g = np.channels.eve[uk][static_cast<std::size_t>(e)];
+    B += g * g.adjoint();
+  }
+  const auto ldlt = B.ldlt();
+  for (int r = 0; r < 100; ++r) {
+    const CVec Av = A * v;
+    CVec next = ldlt.solve(Av);
+    const double n = next.norm();
+    if (!(n > 0.0) || !next.allFinite()) return {};
+    v = next / n;
+  }
+  return v;
+}
+
 // `trial`, when given, is the start before its common streams were repaired or switched off
 // (a common stream whose secrecy is negative breaks Rc_i >= Rc_e): the first step is solved
 // from it, its common rows infeasible at the start (Ipopt starts infeasible), and kept only if
@@ -249,6 +280,12 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
   Iterate trial_it;
   Evaluation trial_ev;
   bool use_trial = false;
+  // Revival (see revive_common_fraction): a start at F = 0 with a common stream off (nothing
+  // turns an off stream on again: at W_c = 0 every rate is stationary in W_c) may be held there
+  // by a UAV whose GTs cannot out-rate its Eves privately. Once per start, the step is then
+  // tried with such streams on at a small power along the direction that favours the UAV's GTs
+  // over its Eves, kept only if it ends feasible and no worse (as the common-stream trial).
+  bool revival_tried = false;
   if (trial) {
     for (std::size_t k = 0; k < it.size(); ++k)
       use_trial = use_trial || (!np.served[k].empty() && (*trial)[k][0].squaredNorm() > 1e-10 &&
@@ -290,6 +327,28 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       out.hit_deadline = true;
       out.trace.stop_reason = "deadline";
       break;
+    }
+    if (!use_trial && !revival_tried && ev.objective <= 0.0 && o.revive_common_fraction > 0.0) {
+      revival_tried = true;
+      Iterate rev = it;
+      bool any = false;
+      for (std::size_t k = 0; k < it.size(); ++k) {
+        if (np.served[k].empty() || it[k][0].squaredNorm() > 1e-10) continue;
+        const CVec v = common_direction(np, static_cast<int>(k));
+        if (v.size() == 0) continue;
+        const double p = o.revive_common_fraction;
+        rev[k][0].setZero();
+        rev[k][0].col(0) = std::sqrt(p) * v;
+        for (std::size_t st = 1; st < rev[k].size(); ++st) rev[k][st] *= std::sqrt(1.0 - p);
+        project_power(rev[k]);
+        any = true;
+      }
+      if (any) {
+        trial_it = std::move(rev);
+        canonical(trial_it);
+        trial_ev = evaluate_gains(np, gains_of_iterate(np, trial_it));
+        use_trial = true;
+      }
     }
     const Iterate& from = use_trial ? trial_it : it;
     const Evaluation& from_ev = use_trial ? trial_ev : ev;
@@ -482,6 +541,8 @@ void S2dcOptions::validate() const {
   if (!(ipopt_warm_mu_init > 0.0)) throw std::invalid_argument("ipopt_warm_mu_init must be > 0");
   if (cold_retry_iterations < 0 || cold_retry_iterations > 10000)
     throw std::invalid_argument("cold_retry_iterations must be in 0..10000");
+  if (!(revive_common_fraction >= 0.0 && revive_common_fraction < 1.0))
+    throw std::invalid_argument("revive_common_fraction must be in [0, 1)");
 }
 
 Precoders slnr_beams(const PrecodingProblem& problem) {

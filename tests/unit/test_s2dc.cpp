@@ -443,6 +443,39 @@ TEST(S2dc, ReachesTheDirectNlpWhereItFellShort) {
   EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 
+// revive_common_fraction: on population instances 14 and 58 (3 and 2 UAVs, M = 2, 11 and 7
+// GTs) every start without a common stream sits at F = 0 at first, where a UAV's common stream
+// that is off never turns on again; tried on once at 5 % of the power, the starts leave the
+// flat region (0.188 -> 0.346, 0.168 -> 0.345 at this commit; the direct NLP: 0.033, 0.000).
+// A revived step is kept only if the true penalised objective does not decrease.
+TEST(S2dc, RevivedCommonStreamLeavesTheFlatRegion) {
+  hetuav::S2dcOptions on;
+  on.revive_common_fraction = 0.05;
+  for (const int t : {14, 58}) {
+    const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + t);
+    const double f_off = hetuav::S2dcPrecoder().precode(p, nullptr).evaluation.objective;
+    hetuav::S2dcDiagnostics d;
+    const auto r = hetuav::S2dcPrecoder(on).precode(p, nullptr, &d);
+    EXPECT_GT(r.evaluation.objective, 1.5 * f_off) << "instance " << t << ": off " << f_off;
+    EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6));
+    EXPECT_TRUE(r.evaluation.power_ok(1e-9));
+    // Rejected steps are recorded too: every step that lowered J must be one of them.
+    for (const auto& st : d.starts) {
+      int lowered = 0;
+      for (std::size_t l = 0; l < st.penalised_after.size(); ++l) {
+        const double b = st.penalised_before[l], a = st.penalised_after[l];
+        if (a < b - kMonotoneSlack * std::max(1.0, std::abs(b))) ++lowered;
+      }
+      EXPECT_LE(lowered, st.rejected_steps) << "instance " << t << " start " << st.start;
+    }
+  }
+  hetuav::S2dcOptions o;
+  o.revive_common_fraction = 1.0;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+  o.revive_common_fraction = -0.1;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+}
+
 }  // namespace
 
 // ---- solver faults: Ipopt failing or stopping at its iteration limit --------------------------

@@ -107,6 +107,14 @@ struct S2dcOptions {
   /// at Ipopt's iteration limit is solved once more from Ipopt's cold barrier (ipopt_mu_init)
   /// with this iteration budget before the start stops; 0: no retry.
   int cold_retry_iterations = 150;
+  /// Where a start sits at F = 0 with a UAV's common stream off, its next step is tried once
+  /// with that stream on at this fraction of the UAV's power, along the generalised eigenvector
+  /// of its GTs' channels against its Eves' (0: never, the default). An off common stream never
+  /// turns on by itself, and a UAV whose GTs cannot out-rate its Eves privately then holds F at
+  /// 0. Off by default: on issue 3's first 80 population instances 0.05 raised F on 13 and
+  /// lowered it on 3 (revived starts can displace the eventual winner from the finalists), at
+  /// ~20 % more time (docs/bench-precode.md, "Flat region").
+  double revive_common_fraction = 0.0;
   void validate() const;  ///< throws std::invalid_argument naming the bad field
 };
 
