@@ -444,10 +444,10 @@ TEST(S2dc, ReachesTheDirectNlpWhereItFellShort) {
 }
 
 // revive_common_fraction: on population instances 14 and 58 (3 and 2 UAVs, M = 2, 11 and 7
-// GTs) every start without a common stream sits at F = 0 at first, where a UAV's common stream
-// that is off never turns on again; tried on once at 5 % of the power, the starts leave the
-// flat region (0.188 -> 0.346, 0.168 -> 0.345 at this commit; the direct NLP: 0.033, 0.000).
-// A revived step is kept only if the true penalised objective does not decrease.
+// GTs) some starts sit at F = 0 with a UAV's common stream off, which never turns on again by
+// itself; tried on once at 5 % of the power, those starts leave the flat region (0.188 -> 0.346,
+// 0.168 -> 0.345 at this commit; the direct NLP: 0.033, 0.000). A revived step is kept only if the
+// true penalised objective does not decrease.
 TEST(S2dc, RevivedCommonStreamLeavesTheFlatRegion) {
   hetuav::S2dcOptions on;
   on.revive_common_fraction = 0.05;
