@@ -236,6 +236,26 @@ CVec common_direction(const PrecodingProblem& np, int k) {
   return v;
 }
 
+// The start `it` with every served UAV's common stream that is off turned on at `fraction` of
+// the UAV's power along common_direction (the private streams scaled to make room); nullopt when
+// no such stream is off. See S2dcOptions::revive_common_fraction.
+std::optional<Iterate> revived(const PrecodingProblem& np, const Iterate& it, double fraction) {
+  Iterate rev = it;
+  bool any = false;
+  for (std::size_t k = 0; k < it.size(); ++k) {
+    if (np.served[k].empty() || it[k].empty() || it[k][0].squaredNorm() > 1e-10) continue;
+    const CVec v = common_direction(np, static_cast<int>(k));
+    if (v.size() == 0) continue;
+    rev[k][0].setZero();
+    rev[k][0].col(0) = std::sqrt(fraction) * v;
+    for (std::size_t st = 1; st < rev[k].size(); ++st) rev[k][st] *= std::sqrt(1.0 - fraction);
+    project_power(rev[k]);
+    any = true;
+  }
+  if (!any) return std::nullopt;
+  return rev;
+}
+
 // `trial`, when given, is the start before its common streams were repaired or switched off
 // (a common stream whose secrecy is negative breaks Rc_i >= Rc_e): the first step is solved
 // from it, its common rows infeasible at the start (Ipopt starts infeasible), and kept only if
@@ -245,7 +265,7 @@ CVec common_direction(const PrecodingProblem& np, int k) {
 StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& np, Iterate it,
                        const S2dcOptions& o, std::optional<Clock::time_point> deadline,
                        std::string name, int max_iterations, double mu0,
-                       const Iterate* trial = nullptr) {
+                       const Iterate* trial = nullptr, double revive = 0.0) {
   const auto t_start = Clock::now();
   const bool cholesky = o.psd_form == S2dcPsdForm::kCholesky;
   const nlp::BlockForm form = cholesky ? nlp::BlockForm::kCholesky : nlp::BlockForm::kFactor;
@@ -280,11 +300,9 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
   Iterate trial_it;
   Evaluation trial_ev;
   bool use_trial = false;
-  // Revival (see revive_common_fraction): a start at F = 0 with a common stream off (nothing
-  // turns an off stream on again: at W_c = 0 every rate is stationary in W_c) may be held there
-  // by a UAV whose GTs cannot out-rate its Eves privately. Once per start, the step is then
-  // tried with such streams on at a small power along the direction that favours the UAV's GTs
-  // over its Eves, kept only if it ends feasible and no worse (as the common-stream trial).
+  // Revival (`revive` > 0, see S2dcOptions::revive_common_fraction): the first step taken at
+  // F = 0 without the common-stream trial is tried once from revived(np, it, revive), kept only
+  // if it ends feasible and no worse (as the common-stream trial).
   bool revival_tried = false;
   if (trial) {
     for (std::size_t k = 0; k < it.size(); ++k)
@@ -328,23 +346,10 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       out.trace.stop_reason = "deadline";
       break;
     }
-    if (!use_trial && !revival_tried && ev.objective <= 0.0 && o.revive_common_fraction > 0.0) {
+    if (revive > 0.0 && !use_trial && !revival_tried && ev.objective <= 0.0) {
       revival_tried = true;
-      Iterate rev = it;
-      bool any = false;
-      for (std::size_t k = 0; k < it.size(); ++k) {
-        if (np.served[k].empty() || it[k][0].squaredNorm() > 1e-10) continue;
-        const CVec v = common_direction(np, static_cast<int>(k));
-        if (v.size() == 0) continue;
-        const double p = o.revive_common_fraction;
-        rev[k][0].setZero();
-        rev[k][0].col(0) = std::sqrt(p) * v;
-        for (std::size_t st = 1; st < rev[k].size(); ++st) rev[k][st] *= std::sqrt(1.0 - p);
-        project_power(rev[k]);
-        any = true;
-      }
-      if (any) {
-        trial_it = std::move(rev);
+      if (auto rev = revived(np, it, revive)) {
+        trial_it = std::move(*rev);
         canonical(trial_it);
         trial_ev = evaluate_gains(np, gains_of_iterate(np, trial_it));
         use_trial = true;
@@ -608,19 +613,43 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
   // stage are independent and run on `threads` threads (results do not depend on the count).
   WorkerPool& pool = start_pool(options_.threads);
   const int probe = std::min(options_.probe_iterations, options_.max_iterations);
-  std::vector<StartOutcome> outcomes(starts.size());
-  pool.run(static_cast<int>(starts.size()), [&](int i) {
-    const auto& s = starts[static_cast<std::size_t>(i)];
+  // Probe jobs: every start, then (revive_common_fraction > 0) a revived variant of each start
+  // that sits at F = 0 with a served UAV's common stream off (see the option).
+  struct ProbeJob {
+    std::size_t start;
+    Iterate it;    // repaired start
+    bool revived;  // `it` is a revived variant (no common-stream trial)
+  };
+  std::vector<ProbeJob> jobs;
+  std::vector<ProbeJob> revived_jobs;
+  for (std::size_t i = 0; i < starts.size(); ++i) {
     // A start whose common stream breaks Rc_i >= Rc_e has it scaled down until it holds (kept
     // on when possible: a common stream that is off never turns on in the DC iterations).
-    Precoders sp = s.precoders;
+    Precoders sp = starts[i].precoders;
     Evaluation sev = evaluate(problem, sp);
     repair_common(problem, sp, sev);
+    Iterate it = iterate_from(problem, sp, problem.antennas);
+    if (options_.revive_common_fraction > 0.0) {
+      Iterate sane = it;
+      Evaluation ev = evaluate_gains(np, gains_of_iterate(np, sane));
+      sanitise_common(np, sane, ev);
+      if (ev.objective <= 0.0 && revived(np, sane, options_.revive_common_fraction))
+        revived_jobs.push_back({i, it, true});
+    }
+    jobs.push_back({i, std::move(it), false});
+  }
+  const std::size_t originals = jobs.size();
+  for (auto& j : revived_jobs) jobs.push_back(std::move(j));
+  std::vector<StartOutcome> outcomes(jobs.size());
+  pool.run(static_cast<int>(jobs.size()), [&](int i) {
+    const ProbeJob& job = jobs[static_cast<std::size_t>(i)];
+    const auto& s = starts[job.start];
+    const double mu0 = options_.relaxed_phase ? 0.0 : options_.penalty_initial;
     // The unrepaired start is the common-stream trial of the first step (see run_start).
     const Iterate trial = iterate_from(problem, s.precoders, problem.antennas);
-    StartOutcome o =
-        run_start(problem, np, iterate_from(problem, sp, problem.antennas), options_, deadline,
-                  s.name, probe, options_.relaxed_phase ? 0.0 : options_.penalty_initial, &trial);
+    StartOutcome o = run_start(problem, np, job.it, options_, deadline,
+                               job.revived ? s.name + "_revived" : s.name, probe, mu0, &trial,
+                               job.revived ? options_.revive_common_fraction : 0.0);
     // The start itself is a candidate too (the answer is never worse than where it began).
     Evaluation ev0 = evaluate(problem, s.precoders);
     if (ev0.objective > o.best_ev.objective && ev0.common_constraint_ok(1e-9)) {
@@ -643,11 +672,18 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     return std::max(so.best_ev.objective,
                     so.trace.objective.empty() ? 0.0 : so.trace.objective.back());
   };
-  std::vector<std::size_t> order(outcomes.size());
-  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return promise(outcomes[a]) > promise(outcomes[b]);
-  });
+  // The finalists are picked from the starts themselves (revived variants would displace the
+  // eventual winner: they climb faster in the probe), then the most promising revived variant
+  // joins them.
+  auto by_promise = [&](std::size_t from, std::size_t to) {
+    std::vector<std::size_t> v;
+    for (std::size_t i = from; i < to; ++i) v.push_back(i);
+    std::stable_sort(v.begin(), v.end(), [&](std::size_t a, std::size_t b) {
+      return promise(outcomes[a]) > promise(outcomes[b]);
+    });
+    return v;
+  };
+  const std::vector<std::size_t> order = by_promise(0, originals);
   std::vector<std::size_t> picked(
       order.begin(),
       order.begin() + static_cast<std::ptrdiff_t>(
@@ -676,12 +712,21 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     const StartOutcome& o = outcomes[i];
     if (!deadline_hit && !o.converged && o.iterations < options_.max_iterations) go_on.push_back(i);
   }
+  std::optional<std::size_t> revived_finalist;
+  for (const std::size_t r : by_promise(originals, outcomes.size())) {
+    const StartOutcome& o = outcomes[r];
+    if (deadline_hit || o.converged || o.iterations >= options_.max_iterations) continue;
+    revived_finalist = r;
+    go_on.push_back(r);
+    break;
+  }
   pool.run(static_cast<int>(go_on.size()), [&](int f) {
     StartOutcome& o = outcomes[go_on[static_cast<std::size_t>(f)]];
     const int remaining = options_.max_iterations - o.iterations;
     // o.mu is already the weight of the next step (run_start grows it after every step).
-    StartOutcome more =
-        run_start(problem, np, o.it, options_, deadline, o.trace.start, remaining, o.mu);
+    StartOutcome more = run_start(
+        problem, np, o.it, options_, deadline, o.trace.start, remaining, o.mu, nullptr,
+        go_on[static_cast<std::size_t>(f)] >= originals ? options_.revive_common_fraction : 0.0);
     o.hit_deadline = more.hit_deadline;
     o.iterations += more.iterations;
     o.converged = more.converged;
@@ -719,14 +764,22 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     Evaluation ev;
     RefineResult rr;
   };
+  // The candidates come from the starts themselves; the revived finalist is polished as one more
+  // when it ends above the last of them (so the revival never takes a polish away from a start).
   std::vector<std::size_t> candidates;
-  for (const std::size_t i : ranked) {
-    if (candidates.size() >= static_cast<std::size_t>(options_.polish_candidates)) break;
+  auto add_candidate = [&](std::size_t i) {
     const bool repeat = std::any_of(candidates.begin(), candidates.end(), [&](std::size_t c) {
       return same_beams(outcomes[c].best, outcomes[i].best, 1e-6);
     });
     if (!repeat) candidates.push_back(i);
+  };
+  for (const std::size_t i : ranked) {
+    if (candidates.size() >= static_cast<std::size_t>(options_.polish_candidates)) break;
+    if (i < originals) add_candidate(i);
   }
+  if (revived_finalist && !candidates.empty() &&
+      outcomes[*revived_finalist].best_ev.objective > outcomes[candidates.back()].best_ev.objective)
+    add_candidate(*revived_finalist);
   std::vector<Polished> polished;
   std::size_t chosen = 0;  // index into candidates / polished
   if (options_.polish && !deadline_hit) {

@@ -443,22 +443,34 @@ TEST(S2dc, ReachesTheDirectNlpWhereItFellShort) {
   EXPECT_THROW(o.validate(), std::invalid_argument);
 }
 
-// revive_common_fraction: on population instances 14 and 58 (3 and 2 UAVs, M = 2, 11 and 7
-// GTs) some starts sit at F = 0 with a UAV's common stream off, which never turns on again by
-// itself; tried on once at 5 % of the power, those starts leave the flat region (0.188 -> 0.346,
-// 0.168 -> 0.345 at this commit; the direct NLP: 0.033, 0.000). A revived step is kept only if the
-// true penalised objective does not decrease.
+// revive_common_fraction: on population instance 58 (2 UAVs, M = 2, 7 GTs) some starts sit at
+// F = 0 with a UAV's common stream off, which never turns on again by itself; their revived
+// copies (the common stream tried on at 5 % of the power) leave the flat region and win
+// (0.168 -> 0.345 at this commit; the direct NLP: 0.002). A revived step is kept only if the true
+// penalised objective does not decrease. The copies are extra starts with their own finalist and
+// polish slot, so the answer is never below the one without them: checked on 52 (a gain in the
+// bench binary, 4.98 -> 6.16; this binary's path differs) and on 4, 5, 8 and 79, where an
+// earlier design (revival inside the starts themselves) displaced the winner from the finalists
+// and lost up to 58 %.
 TEST(S2dc, RevivedCommonStreamLeavesTheFlatRegion) {
   hetuav::S2dcOptions on;
   on.revive_common_fraction = 0.05;
-  for (const int t : {14, 58}) {
+  for (const auto& [t, gain] : std::vector<std::pair<int, double>>{
+           {58, 1.5}, {52, 1.0}, {4, 1.0}, {5, 1.0}, {8, 1.0}, {79, 1.0}}) {
     const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + t);
     const double f_off = hetuav::S2dcPrecoder().precode(p, nullptr).evaluation.objective;
     hetuav::S2dcDiagnostics d;
     const auto r = hetuav::S2dcPrecoder(on).precode(p, nullptr, &d);
-    EXPECT_GT(r.evaluation.objective, 1.5 * f_off) << "instance " << t << ": off " << f_off;
+    if (gain > 1.0)
+      EXPECT_GT(r.evaluation.objective, gain * f_off) << "instance " << t << ": off " << f_off;
+    else
+      EXPECT_GE(r.evaluation.objective, f_off) << "instance " << t;
     EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6));
     EXPECT_TRUE(r.evaluation.power_ok(1e-9));
+    if (gain > 1.0) {
+      EXPECT_NE(d.chosen_start.find("_revived"), std::string::npos)
+          << "instance " << t << ": " << d.chosen_start;
+    }
     // Rejected steps are recorded too: every step that lowered J must be one of them.
     for (const auto& st : d.starts) {
       int lowered = 0;

@@ -107,13 +107,18 @@ struct S2dcOptions {
   /// at Ipopt's iteration limit is solved once more from Ipopt's cold barrier (ipopt_mu_init)
   /// with this iteration budget before the start stops; 0: no retry.
   int cold_retry_iterations = 150;
-  /// Where a start sits at F = 0 with a UAV's common stream off, its next step is tried once
-  /// with that stream on at this fraction of the UAV's power, along the generalised eigenvector
-  /// of its GTs' channels against its Eves' (0: never, the default). An off common stream never
-  /// turns on by itself, and a UAV whose GTs cannot out-rate its Eves privately then holds F at
-  /// 0. Off by default: on issue 3's first 80 population instances 0.05 raised F on 13 and
-  /// lowered it on 3 (revived starts can displace the eventual winner from the finalists), at
-  /// ~20 % more time (docs/bench-precode.md, "Flat region").
+  /// Revival of common streams (0: off, the default). A start that sits at F = 0 with a served
+  /// UAV's common stream off gets a copy (named `<start>_revived`) whose first step taken at
+  /// F = 0 is tried once with those streams on at this fraction of the UAV's power, along the
+  /// generalised eigenvector of its GTs' channels against its Eves' (kept only if it ends
+  /// feasible and no worse). An off common stream never turns on by itself, and a UAV whose GTs
+  /// cannot out-rate its Eves privately then holds F at 0. The copies run beside the starts: the
+  /// finalists and polish candidates are still picked from the starts themselves, plus the most
+  /// promising copy as one more finalist (polished too when it ends above the last candidate),
+  /// so F is never lower than with the option off. Off by default for its cost: 0.05 raised F
+  /// on 9 of issue 3's first 80 population instances (none lower) at +18 % median time, but on
+  /// expert-motion slots F barely moved for +13-150 % time (docs/bench-precode.md, "Flat
+  /// region").
   double revive_common_fraction = 0.0;
   void validate() const;  ///< throws std::invalid_argument naming the bad field
 };
@@ -121,7 +126,8 @@ struct S2dcOptions {
 /// Extra diagnostics of an S2DC run (beyond PrecodeReport).
 struct S2dcDiagnostics {
   struct StartTrace {
-    std::string start;                       ///< slnr | mrt | mrt_common | warm
+    std::string start;  ///< slnr | zf | zf_common | mrt | mrt_common | warm, or one with `_revived`
+                        ///< (revive_common_fraction)
     std::vector<double> objective;           ///< F(W) of the SDR iterates (first = the start)
     std::vector<double> penalised_before;    ///< J_mu_l(W^l) for each step l
     std::vector<double> penalised_after;     ///< J_mu_l(W^{l+1}) for each accepted step l
