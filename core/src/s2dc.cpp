@@ -205,6 +205,18 @@ void sanitise_common(const PrecodingProblem& np, Iterate& it, Evaluation& ev) {
   if (changed) ev = evaluate_gains(np, gains_of_iterate(np, it));
 }
 
+// diagonal * I + sum over UAV k's Eves of g_e g_e^H: the leakage side of a generalised
+// eigenproblem (common_direction, slnr_beams).
+CMat eve_gram(const PrecodingProblem& p, int k, double diagonal) {
+  const int M = p.antennas;
+  CMat B = diagonal * CMat::Identity(M, M);
+  for (int e : p.eves_of(k)) {
+    const CVec& g = p.channels.eve[static_cast<std::size_t>(k)][static_cast<std::size_t>(e)];
+    B += g * g.adjoint();
+  }
+  return B;
+}
+
 // Unit direction of UAV k's common stream that favours its GTs over its Eves: the principal
 // generalised eigenvector of (sum_i h_i h_i^H, I + sum_e g_e g_e^H) (noise-normalised channels),
 // by power iteration on B^{-1} A (only a trial direction: the step reshapes W_c). Empty when the
@@ -220,12 +232,7 @@ CVec common_direction(const PrecodingProblem& np, int k) {
     A += h * h.adjoint();
     v += h;
   }
-  CMat B = CMat::Identity(M, M);
-  for (int e : np.eves_of(k)) {
-    const CVec& g = np.channels.eve[uk][static_cast<std::size_t>(e)];
-    B += g * g.adjoint();
-  }
-  const auto ldlt = B.ldlt();
+  const auto ldlt = eve_gram(np, k, 1.0).ldlt();
   for (int r = 0; r < 100; ++r) {
     const CVec Av = A * v;
     CVec next = ldlt.solve(Av);
@@ -552,18 +559,13 @@ void S2dcOptions::validate() const {
 
 Precoders slnr_beams(const PrecodingProblem& problem) {
   Precoders out = zero_precoders(problem);
-  const int M = problem.antennas;
   for (std::size_t k = 0; k < out.size(); ++k) {
     const auto& served = problem.served[k];
     if (served.empty()) continue;
     const double P = problem.max_power_w[k];
-    const std::vector<int> eves = problem.eves_of(static_cast<int>(k));
+    const CMat leak = eve_gram(problem, static_cast<int>(k), problem.noise_w / P);
     for (std::size_t j = 0; j < served.size(); ++j) {
-      CMat B = (problem.noise_w / P) * CMat::Identity(M, M);
-      for (int e : eves) {
-        const CVec& g = problem.channels.eve[k][static_cast<std::size_t>(e)];
-        B += g * g.adjoint();
-      }
+      CMat B = leak;
       for (std::size_t jj = 0; jj < served.size(); ++jj)
         if (jj != j) {
           const CVec& h = problem.channels.gt[k][static_cast<std::size_t>(served[jj])];
