@@ -115,6 +115,10 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.tolerance = v;
     else if (key == "revive_common_fraction")
       o.revive_common_fraction = v;
+    else if (key == "flat_fallback")
+      o.flat_fallback = v != 0.0;
+    else if (key == "flat_fallback_iterations")
+      o.flat_fallback_iterations = static_cast<int>(v);
     else
       throw std::invalid_argument("unknown option '" + key + "'");
   }
@@ -142,6 +146,8 @@ void print_trace(std::FILE* out, const std::string& scenario, const PrecodingPro
   }
   std::fprintf(out, "  polish     %4d Ipopt its %8.1f ms  %s\n", d.polish_ipopt_iterations,
                d.polish_ms, d.polish_improved ? "improved" : "no gain");
+  if (d.fallback_ipopt_iterations > 0)
+    std::fprintf(out, "  flat-region fallback %d Ipopt its\n", d.fallback_ipopt_iterations);
 }
 
 // S2DC vs the direct NLP and MRT on the random population: how often S2DC is at least as good,
@@ -198,7 +204,7 @@ int main(int argc, char** argv) {
       "ipopt_warm_mu_init, cholesky, polish, polish_max_iterations, polish_warm_start, "
       "polish_mu_init, extrapolate, penalty_initial, penalty_growth, penalty_max, relaxed_phase, "
       "tolerance, cold_retry_iterations, polish_candidates, common_finalist, "
-      "revive_common_fraction)");
+      "revive_common_fraction, flat_fallback, flat_fallback_iterations)");
   int population = 0;
   app.add_option("--population", population,
                  "Instead of the scenario table: S2DC against the direct NLP and the matched "

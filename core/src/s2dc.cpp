@@ -553,6 +553,8 @@ void S2dcOptions::validate() const {
   if (!(ipopt_warm_mu_init > 0.0)) throw std::invalid_argument("ipopt_warm_mu_init must be > 0");
   if (cold_retry_iterations < 0 || cold_retry_iterations > 10000)
     throw std::invalid_argument("cold_retry_iterations must be in 0..10000");
+  if (flat_fallback_iterations < 1)
+    throw std::invalid_argument("flat_fallback_iterations must be >= 1");
   if (!(revive_common_fraction >= 0.0 && revive_common_fraction < 1.0))
     throw std::invalid_argument("revive_common_fraction must be in [0, 1)");
 }
@@ -813,6 +815,39 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     for (const auto& pl : polished)
       deadline_hit = deadline_hit || pl.rr.status == nlp::SolveStatus::kTimeLimit;
   }
+  // Flat-region fallback: where every answer ends at F = 0 (each DC path stuck where its rates
+  // are stationary, e.g. a UAV whose GTs cannot out-rate its Eves with its common stream off),
+  // the direct NLP is also run from the starts themselves, from Ipopt's cold barrier (the
+  // starts are far from any answer); the best F is kept.
+  double answer_f = outcomes[best].best_ev.objective;
+  if (!polished.empty() && polished[chosen].rr.improved) answer_f = polished[chosen].ev.objective;
+  std::vector<Polished> flat;
+  std::size_t flat_best = starts.size();  // index into flat (starts.size(): none better)
+  if (options_.flat_fallback && !deadline_hit && answer_f <= 0.0) {
+    nlp::SolverOptions so;
+    so.tol = 1e-7;
+    so.acceptable_tol = 1e-5;
+    so.max_iter = options_.flat_fallback_iterations;
+    so.deadline = deadline;
+    so.warm_start = false;
+    flat.resize(starts.size());
+    pool.run(static_cast<int>(starts.size()), [&](int i) {
+      Polished& pl = flat[static_cast<std::size_t>(i)];
+      pl.pc = starts[static_cast<std::size_t>(i)].precoders;
+      pl.ev = evaluate(problem, pl.pc);
+      repair_common(problem, pl.pc, pl.ev);
+      pl.rr = refine_direct(problem, np, pl.pc, pl.ev, so);
+    });
+    double f = answer_f;
+    for (std::size_t i = 0; i < flat.size(); ++i) {
+      deadline_hit = deadline_hit || flat[i].rr.status == nlp::SolveStatus::kTimeLimit;
+      if (diagnostics) diagnostics->fallback_ipopt_iterations += flat[i].rr.iterations;
+      if (flat[i].ev.objective > f && flat[i].ev.common_constraint_ok(1e-9)) {
+        f = flat[i].ev.objective;
+        flat_best = i;
+      }
+    }
+  }
   StartOutcome& o = outcomes[best];
   r.precoders = o.best;
   r.evaluation = o.best_ev;
@@ -827,6 +862,14 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     r.trace.push_back(r.evaluation.objective);
     r.rank_one_residual = 0.0;
     r.message += "; polished by the direct NLP";
+  }
+  if (flat_best < flat.size()) {
+    r.precoders = std::move(flat[flat_best].pc);
+    r.evaluation = std::move(flat[flat_best].ev);
+    r.trace.push_back(r.evaluation.objective);
+    r.rank_one_residual = 0.0;
+    r.message += "; every answer at F = 0, the direct NLP from start " + starts[flat_best].name +
+                 " reached F > 0";
   }
   for (auto& out : outcomes) {
     out.trace.final_objective = out.best_ev.objective;

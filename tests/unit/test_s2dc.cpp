@@ -592,4 +592,41 @@ TEST(Codebook, EntriesMatchTheirClosedFormsAndStayFeasible) {
   }
 }
 
+// flat_fallback: on population instance 65 (3 UAVs, M = 2, 14 GTs, 4 Eves) every start and both
+// polished answers end at F = 0 (UAV 2's common stream is off and its GTs cannot out-rate its
+// Eves privately, so each DC path is stationary there); the direct NLP from the starts, which the
+// fallback runs then, reaches ~0.106. Without the fallback the answer stays at 0.
+TEST(S2dc, FlatRegionFallsBackToTheDirectNlpFromTheStarts) {
+  const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + 65);
+  hetuav::S2dcOptions off;
+  off.flat_fallback = false;
+  hetuav::S2dcDiagnostics d_off;
+  const auto r_off = hetuav::S2dcPrecoder(off).precode(p, nullptr, &d_off);
+  EXPECT_EQ(d_off.fallback_ipopt_iterations, 0);
+  hetuav::S2dcDiagnostics d;
+  const auto r = hetuav::S2dcPrecoder().precode(p, nullptr, &d);
+  RecordProperty("f_without_fallback", std::to_string(r_off.evaluation.objective));
+  RecordProperty("f", std::to_string(r.evaluation.objective));
+  if (r_off.evaluation.objective <= 0.0) {
+    EXPECT_GT(d.fallback_ipopt_iterations, 0);
+    EXPECT_GT(r.evaluation.objective, 0.05);
+    EXPECT_NE(r.message.find("every answer at F = 0"), std::string::npos) << r.message;
+  } else {
+    // S2DC left the flat region by itself (a different code path): no fallback then.
+    EXPECT_EQ(d.fallback_ipopt_iterations, 0);
+  }
+  EXPECT_GE(r.evaluation.objective, r_off.evaluation.objective);
+  EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6));
+  EXPECT_TRUE(r.evaluation.power_ok(1e-9));
+  // A problem S2DC solves with F > 0 never runs the fallback.
+  hetuav::S2dcDiagnostics d1;
+  const auto r1 =
+      hetuav::S2dcPrecoder().precode(hetuav::random_precoding_problem(7000), nullptr, &d1);
+  EXPECT_GT(r1.evaluation.objective, 0.0);
+  EXPECT_EQ(d1.fallback_ipopt_iterations, 0);
+  hetuav::S2dcOptions o;
+  o.flat_fallback_iterations = 0;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+}
+
 }  // namespace

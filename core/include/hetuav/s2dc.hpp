@@ -120,6 +120,15 @@ struct S2dcOptions {
   /// expert-motion slots F barely moved for +13-150 % time (docs/bench-precode.md, "Flat
   /// region").
   double revive_common_fraction = 0.0;
+  /// Flat-region fallback: when every answer (polished too) ends at F = 0, the direct NLP also
+  /// runs from each start itself, from Ipopt's cold barrier, for at most
+  /// flat_fallback_iterations Ipopt iterations per start; an answer with F > 0 is returned
+  /// instead (message "every answer at F = 0, ..."). A DC path stuck at F = 0 sits where its
+  /// rates are stationary (a UAV whose GTs cannot out-rate its Eves privately, its common
+  /// stream off); the exact NLP from the starts can still leave it (issue 3's population
+  /// instance 65: 0 -> 0.106). Costs a direct-NLP run, only where S2DC ends at 0.
+  bool flat_fallback = true;
+  int flat_fallback_iterations = 500;
   void validate() const;  ///< throws std::invalid_argument naming the bad field
 };
 
@@ -145,6 +154,7 @@ struct S2dcDiagnostics {
   int polish_ipopt_iterations = 0;  ///< Ipopt iterations of the direct-NLP polish (0: none)
   double polish_ms = 0.0;           ///< wall time of the polish
   bool polish_improved = false;
+  int fallback_ipopt_iterations = 0;  ///< Ipopt iterations of the flat-region fallback (0: none)
 };
 
 class S2dcPrecoder final : public Precoder {
