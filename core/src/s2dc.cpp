@@ -187,6 +187,7 @@ struct StartOutcome {
   double mu = 0.0;  // penalty weight of the next step
   bool converged = false;
   bool hit_deadline = false;
+  bool revived = false;  // a revived step (run_start's `revive`) was accepted
   int iterations = 0;
 };
 
@@ -311,6 +312,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
   // F = 0 without the common-stream trial is tried once from revived(np, it, revive), kept only
   // if it ends feasible and no worse (as the common-stream trial).
   bool revival_tried = false;
+  bool reviving = false;  // the current trial is the revival (not the common-stream trial)
   if (trial) {
     for (std::size_t k = 0; k < it.size(); ++k)
       use_trial = use_trial || (!np.served[k].empty() && (*trial)[k][0].squaredNorm() > 1e-10 &&
@@ -360,6 +362,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
         canonical(trial_it);
         trial_ev = evaluate_gains(np, gains_of_iterate(np, trial_it));
         use_trial = true;
+        reviving = true;
       }
     }
     const Iterate& from = use_trial ? trial_it : it;
@@ -367,6 +370,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     // A failed trial is retried from `it` without using up a step.
     auto drop_trial = [&]() {
       use_trial = false;
+      reviving = false;
       --l;
     };
     StepInputs in{&np, &from, &from_ev, mu, {}, {}, form};
@@ -467,6 +471,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     const bool was_escape = escape;
     escape = false;
     use_trial = false;
+    out.revived = out.revived || std::exchange(reviving, false);
     out.trace.penalised_after.push_back(after);
     double best_after = after;
     if (o.extrapolate) {
@@ -617,12 +622,13 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
   // stage are independent and run on `threads` threads (results do not depend on the count).
   WorkerPool& pool = start_pool(options_.threads);
   const int probe = std::min(options_.probe_iterations, options_.max_iterations);
-  // Probe jobs: every start, then (revive_common_fraction > 0) a revived variant of each start
-  // that sits at F = 0 with a served UAV's common stream off (see the option).
+  // Probe jobs: every start, then (revive_common_fraction > 0, no deadline) a copy of each start
+  // that sits at F = 0 with a served UAV's common stream off, whose run revives that stream (see
+  // the option). With a deadline the copies would take time from the starts themselves.
   struct ProbeJob {
     std::size_t start;
-    Iterate it;    // repaired start
-    bool revived;  // `it` is a revived variant (no common-stream trial)
+    Iterate it;    // the repaired start
+    bool revived;  // the copy (its run_start gets `revive`)
   };
   std::vector<ProbeJob> jobs;
   std::vector<ProbeJob> revived_jobs;
@@ -633,7 +639,7 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     Evaluation sev = evaluate(problem, sp);
     repair_common(problem, sp, sev);
     Iterate it = iterate_from(problem, sp, problem.antennas);
-    if (options_.revive_common_fraction > 0.0) {
+    if (options_.revive_common_fraction > 0.0 && !deadline) {
       Iterate sane = it;
       Evaluation ev = evaluate_gains(np, gains_of_iterate(np, sane));
       sanitise_common(np, sane, ev);
@@ -716,11 +722,11 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     const StartOutcome& o = outcomes[i];
     if (!deadline_hit && !o.converged && o.iterations < options_.max_iterations) go_on.push_back(i);
   }
-  std::optional<std::size_t> revived_finalist;
+  // Only copies whose revival was accepted: the others ran the start's own path.
   for (const std::size_t r : by_promise(originals, outcomes.size())) {
     const StartOutcome& o = outcomes[r];
-    if (deadline_hit || o.converged || o.iterations >= options_.max_iterations) continue;
-    revived_finalist = r;
+    if (!o.revived || deadline_hit || o.converged || o.iterations >= options_.max_iterations)
+      continue;
     go_on.push_back(r);
     break;
   }
@@ -732,6 +738,7 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
         problem, np, o.it, options_, deadline, o.trace.start, remaining, o.mu, nullptr,
         go_on[static_cast<std::size_t>(f)] >= originals ? options_.revive_common_fraction : 0.0);
     o.hit_deadline = more.hit_deadline;
+    o.revived = o.revived || more.revived;
     o.iterations += more.iterations;
     o.converged = more.converged;
     o.trace.stop_reason = more.trace.stop_reason;
@@ -768,8 +775,9 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     Evaluation ev;
     RefineResult rr;
   };
-  // The candidates come from the starts themselves; the revived finalist is polished as one more
-  // when it ends above the last of them (so the revival never takes a polish away from a start).
+  // The candidates come from the starts themselves; the best copy whose revival was accepted (a
+  // finalist or not) is polished as one more when it ends above the last of them (so the revival
+  // never takes a polish away from a start).
   std::vector<std::size_t> candidates;
   auto add_candidate = [&](std::size_t i) {
     const bool repeat = std::any_of(candidates.begin(), candidates.end(), [&](std::size_t c) {
@@ -781,9 +789,14 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     if (candidates.size() >= static_cast<std::size_t>(options_.polish_candidates)) break;
     if (i < originals) add_candidate(i);
   }
-  if (revived_finalist && !candidates.empty() &&
-      outcomes[*revived_finalist].best_ev.objective > outcomes[candidates.back()].best_ev.objective)
-    add_candidate(*revived_finalist);
+  const std::size_t polished_originals = candidates.size();
+  for (const std::size_t i : ranked) {
+    if (i < originals || !outcomes[i].revived) continue;
+    if (!candidates.empty() &&
+        outcomes[i].best_ev.objective > outcomes[candidates.back()].best_ev.objective)
+      add_candidate(i);
+    break;
+  }
   std::vector<Polished> polished;
   std::size_t chosen = 0;  // index into candidates / polished
   if (options_.polish && !deadline_hit) {
@@ -819,11 +832,21 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
   // are stationary, e.g. a UAV whose GTs cannot out-rate its Eves with its common stream off),
   // the direct NLP is also run from the starts themselves, from Ipopt's cold barrier (the
   // starts are far from any answer); the best F is kept.
+  // Decided on the starts' own answer (what the call returns with the revival off), so a copy
+  // that ends barely above 0 cannot take the fallback away.
   double answer_f = outcomes[best].best_ev.objective;
   if (!polished.empty() && polished[chosen].rr.improved) answer_f = polished[chosen].ev.objective;
+  double originals_f = 0.0;
+  if (polished.empty()) {
+    for (std::size_t i = 0; i < originals; ++i)
+      originals_f = std::max(originals_f, outcomes[i].best_ev.objective);
+  } else {
+    for (std::size_t c = 0; c < polished_originals; ++c)
+      originals_f = std::max(originals_f, polished[c].ev.objective);
+  }
   std::vector<Polished> flat;
   std::size_t flat_best = starts.size();  // index into flat (starts.size(): none better)
-  if (options_.flat_fallback && !deadline_hit && answer_f <= 0.0) {
+  if (options_.flat_fallback && !deadline_hit && originals_f <= 0.0) {
     nlp::SolverOptions so;
     so.tol = 1e-7;
     so.acceptable_tol = 1e-5;
@@ -868,14 +891,21 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     r.evaluation = std::move(flat[flat_best].ev);
     r.trace.push_back(r.evaluation.objective);
     r.rank_one_residual = 0.0;
-    r.message += "; every answer at F = 0, the direct NLP from start " + starts[flat_best].name +
-                 " reached F > 0";
+    r.message = "every answer at F = 0; the direct NLP from start " + starts[flat_best].name +
+                " reached F > 0";
+    // The answer is the NLP's: its solve's outcome is the status.
+    const nlp::SolveStatus st = flat[flat_best].rr.status;
+    r.status = st == nlp::SolveStatus::kOptimal || st == nlp::SolveStatus::kAcceptable
+                   ? PrecodeStatus::kConverged
+                   : PrecodeStatus::kMaxIterations;
   }
   for (auto& out : outcomes) {
     out.trace.final_objective = out.best_ev.objective;
     if (diagnostics) diagnostics->starts.push_back(out.trace);
   }
-  if (diagnostics) diagnostics->chosen_start = o.trace.start;
+  if (diagnostics)
+    diagnostics->chosen_start =
+        flat_best < flat.size() ? starts[flat_best].name + "_fallback" : o.trace.start;
   if (deadline_hit) {
     r.status = PrecodeStatus::kDeadline;
     r.message += " (deadline reached: best feasible iterate so far)";

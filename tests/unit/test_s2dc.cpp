@@ -481,6 +481,12 @@ TEST(S2dc, RevivedCommonStreamLeavesTheFlatRegion) {
       EXPECT_LE(lowered, st.rejected_steps) << "instance " << t << " start " << st.start;
     }
   }
+  // With a deadline no copies run (they would take time from the starts themselves).
+  hetuav::S2dcOptions timed = on;
+  timed.deadline_ms = 60000.0;
+  hetuav::S2dcDiagnostics dt;
+  hetuav::S2dcPrecoder(timed).precode(hetuav::random_precoding_problem(7000 + 58), nullptr, &dt);
+  for (const auto& st : dt.starts) EXPECT_EQ(st.start.find("_revived"), std::string::npos);
   hetuav::S2dcOptions o;
   o.revive_common_fraction = 1.0;
   EXPECT_THROW(o.validate(), std::invalid_argument);
@@ -597,36 +603,49 @@ TEST(Codebook, EntriesMatchTheirClosedFormsAndStayFeasible) {
 // Eves privately, so each DC path is stationary there); the direct NLP from the starts, which the
 // fallback runs then, reaches ~0.106. Without the fallback the answer stays at 0.
 TEST(S2dc, FlatRegionFallsBackToTheDirectNlpFromTheStarts) {
-  const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + 65);
-  hetuav::S2dcOptions off;
-  off.flat_fallback = false;
-  hetuav::S2dcDiagnostics d_off;
-  const auto r_off = hetuav::S2dcPrecoder(off).precode(p, nullptr, &d_off);
-  EXPECT_EQ(d_off.fallback_ipopt_iterations, 0);
-  hetuav::S2dcDiagnostics d;
-  const auto r = hetuav::S2dcPrecoder().precode(p, nullptr, &d);
-  RecordProperty("f_without_fallback", std::to_string(r_off.evaluation.objective));
-  RecordProperty("f", std::to_string(r.evaluation.objective));
-  if (r_off.evaluation.objective <= 0.0) {
-    EXPECT_GT(d.fallback_ipopt_iterations, 0);
-    EXPECT_GT(r.evaluation.objective, 0.05);
-    EXPECT_NE(r.message.find("every answer at F = 0"), std::string::npos) << r.message;
-  } else {
-    // S2DC left the flat region by itself (a different code path): no fallback then.
-    EXPECT_EQ(d.fallback_ipopt_iterations, 0);
-  }
-  EXPECT_GE(r.evaluation.objective, r_off.evaluation.objective);
-  EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6));
-  EXPECT_TRUE(r.evaluation.power_ok(1e-9));
+  hetuav::S2dcOptions bad;
+  bad.flat_fallback_iterations = 0;
+  EXPECT_THROW(bad.validate(), std::invalid_argument);
   // A problem S2DC solves with F > 0 never runs the fallback.
   hetuav::S2dcDiagnostics d1;
   const auto r1 =
       hetuav::S2dcPrecoder().precode(hetuav::random_precoding_problem(7000), nullptr, &d1);
   EXPECT_GT(r1.evaluation.objective, 0.0);
   EXPECT_EQ(d1.fallback_ipopt_iterations, 0);
-  hetuav::S2dcOptions o;
-  o.flat_fallback_iterations = 0;
-  EXPECT_THROW(o.validate(), std::invalid_argument);
+
+  const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + 65);
+  hetuav::S2dcOptions off;
+  off.flat_fallback = false;
+  hetuav::S2dcDiagnostics d_off;
+  const auto r_off = hetuav::S2dcPrecoder(off).precode(p, nullptr, &d_off);
+  EXPECT_EQ(d_off.fallback_ipopt_iterations, 0);
+  RecordProperty("f_without_fallback", std::to_string(r_off.evaluation.objective));
+  if (r_off.evaluation.objective > 0.0)
+    GTEST_SKIP() << "instance 65 is not flat in this build (F " << r_off.evaluation.objective
+                 << " without the fallback): the DC path differs, nothing to fall back from";
+  hetuav::S2dcDiagnostics d;
+  const auto r = hetuav::S2dcPrecoder().precode(p, nullptr, &d);
+  RecordProperty("f", std::to_string(r.evaluation.objective));
+  EXPECT_GT(d.fallback_ipopt_iterations, 0);
+  EXPECT_GT(r.evaluation.objective, 0.05);
+  EXPECT_NE(r.message.find("every answer at F = 0"), std::string::npos) << r.message;
+  EXPECT_NE(d.chosen_start.find("_fallback"), std::string::npos) << d.chosen_start;
+  EXPECT_TRUE(r.status == hetuav::PrecodeStatus::kConverged ||
+              r.status == hetuav::PrecodeStatus::kMaxIterations);
+  EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6));
+  EXPECT_TRUE(r.evaluation.power_ok(1e-9));
+  // With the revival on the fallback still runs (it is decided on the starts' own answers).
+  hetuav::S2dcOptions rev;
+  rev.revive_common_fraction = 0.05;
+  EXPECT_GE(hetuav::S2dcPrecoder(rev).precode(p, nullptr).evaluation.objective,
+            r.evaluation.objective);
+  // A deadline inside the fallback: status deadline, a feasible answer.
+  hetuav::S2dcOptions late;
+  late.deadline_ms = 0.7 * r.solve_ms;
+  const auto rd = hetuav::S2dcPrecoder(late).precode(p, nullptr);
+  EXPECT_EQ(rd.status, hetuav::PrecodeStatus::kDeadline);
+  EXPECT_TRUE(rd.evaluation.common_constraint_ok(1e-6));
+  EXPECT_TRUE(rd.evaluation.power_ok(1e-9));
 }
 
 }  // namespace

@@ -107,26 +107,31 @@ struct S2dcOptions {
   /// at Ipopt's iteration limit is solved once more from Ipopt's cold barrier (ipopt_mu_init)
   /// with this iteration budget before the start stops; 0: no retry.
   int cold_retry_iterations = 150;
-  /// Revival of common streams (0: off, the default). A start that sits at F = 0 with a served
-  /// UAV's common stream off gets a copy (named `<start>_revived`) whose first step taken at
-  /// F = 0 is tried once with those streams on at this fraction of the UAV's power, along the
-  /// generalised eigenvector of its GTs' channels against its Eves' (kept only if it ends
-  /// feasible and no worse). An off common stream never turns on by itself, and a UAV whose GTs
-  /// cannot out-rate its Eves privately then holds F at 0. The copies run beside the starts: the
-  /// finalists and polish candidates are still picked from the starts themselves, plus the most
-  /// promising copy as one more finalist (polished too when it ends above the last candidate),
-  /// so F is never lower than with the option off. Off by default for its cost: 0.05 raised F
-  /// on 9 of issue 3's first 80 population instances (none lower) at +18 % median time, but on
-  /// expert-motion slots F barely moved for +13-150 % time (docs/bench-precode.md, "Flat
-  /// region").
+  /// Revival of common streams (0: off, the default). Without a deadline, a start that sits at
+  /// F = 0 with a served UAV's common stream off gets a copy (named `<start>_revived`): in each
+  /// stage, the copy's first step taken at F = 0 (outside the common-stream trial) is tried
+  /// with those streams on at this fraction of the UAV's power, along the generalised
+  /// eigenvector of its GTs' channels against its Eves' (kept only if it ends feasible and no
+  /// worse). An off common stream never turns on by itself, and a UAV whose GTs cannot out-rate
+  /// its Eves privately then holds F at 0. The copies run beside the starts: the finalists and
+  /// polish candidates are still picked from the starts themselves; of the copies whose revival
+  /// was accepted, the most promising is one more finalist and the best is one more polish
+  /// candidate when it ends above the last one. So without a deadline F is never lower than
+  /// with the option off; with a deadline no copies run (they would take the starts' time).
+  /// Off by default for its cost: 0.05 raised F on 11 of issue 3's first 80 population
+  /// instances (none lower) at +25 % median time, but on expert-motion slots F barely moved for
+  /// +17-103 % time (docs/bench-precode.md, "Flat region").
   double revive_common_fraction = 0.0;
-  /// Flat-region fallback: when every answer (polished too) ends at F = 0, the direct NLP also
-  /// runs from each start itself, from Ipopt's cold barrier, for at most
-  /// flat_fallback_iterations Ipopt iterations per start; an answer with F > 0 is returned
-  /// instead (message "every answer at F = 0, ..."). A DC path stuck at F = 0 sits where its
-  /// rates are stationary (a UAV whose GTs cannot out-rate its Eves privately, its common
-  /// stream off); the exact NLP from the starts can still leave it (issue 3's population
-  /// instance 65: 0 -> 0.106). Costs a direct-NLP run, only where S2DC ends at 0.
+  /// Flat-region fallback: when every answer of the starts (polished too) ends at F = 0, the
+  /// direct NLP also runs from each start itself, from Ipopt's cold barrier, for at most
+  /// flat_fallback_iterations Ipopt iterations per start; an answer with F > 0 (and above any
+  /// revived copy's) is returned instead, with the message "every answer at F = 0; ...", the
+  /// status of its solve (`converged`, or `max_iterations` at the iteration limit) and
+  /// chosen_start `<start>_fallback`. Skipped once the deadline is reached. A DC path stuck at
+  /// F = 0 sits where its rates are stationary (a UAV whose GTs cannot out-rate its Eves
+  /// privately, its common stream off); the exact NLP from the starts can still leave it
+  /// (issue 3's population instance 65: 0 -> 0.106). Costs a direct-NLP run, only where S2DC
+  /// ends at 0.
   bool flat_fallback = true;
   int flat_fallback_iterations = 500;
   void validate() const;  ///< throws std::invalid_argument naming the bad field
@@ -150,7 +155,7 @@ struct S2dcDiagnostics {
     std::string stop_reason;
   };
   std::vector<StartTrace> starts;
-  std::string chosen_start;
+  std::string chosen_start;  ///< the start of the answer (`<start>_fallback`: flat_fallback's)
   int polish_ipopt_iterations = 0;  ///< Ipopt iterations of the direct-NLP polish (0: none)
   double polish_ms = 0.0;           ///< wall time of the polish
   bool polish_improved = false;
