@@ -32,7 +32,8 @@
 //   objective improves.
 // - Stages: every start gets `probe_iterations` DC iterations, the `finalists` most promising
 //   continue to `max_iterations`, then (optionally) the exact direct NLP polishes the best
-//   rank-one answer. The starts of a stage run concurrently on `threads` threads.
+//   rank-one answer. The starts of a stage run concurrently on `threads` threads. Where every
+//   answer ends at F = 0, the direct NLP also runs from the starts (flat_fallback).
 // - Starts: SLNR and null-steering (zf) beams with the common stream off, matched filter with
 //   and without a common stream, and the caller's warm start, all scaled into the budget; the
 //   best F is kept.
