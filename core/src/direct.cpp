@@ -131,6 +131,20 @@ RefineResult refine_direct(const PrecodingProblem& problem, const PrecodingProbl
   return rr;
 }
 
+std::vector<Refined> refine_starts(const PrecodingProblem& problem, const PrecodingProblem& np,
+                                   const std::vector<Start>& starts, const nlp::SolverOptions& so,
+                                   WorkerPool& pool) {
+  std::vector<Refined> out(starts.size());
+  pool.run(static_cast<int>(starts.size()), [&](int i) {
+    Refined& o = out[static_cast<std::size_t>(i)];
+    o.pc = starts[static_cast<std::size_t>(i)].precoders;
+    o.ev = evaluate(problem, o.pc);
+    repair_common(problem, o.pc, o.ev);
+    o.rr = refine_direct(problem, np, o.pc, o.ev, so);
+  });
+  return out;
+}
+
 }  // namespace detail
 
 void DirectOptions::validate() const {
@@ -167,35 +181,24 @@ PrecodeReport DirectPrecoder::precode(const PrecodingProblem& problem,
   // (the answer does not depend on the thread count).
   const std::vector<Start> starts =
       standard_starts(problem, warm_start, true, true, options_.mrt_common_fraction);
-  struct Outcome {
-    Precoders precoders;
-    Evaluation ev;
-    RefineResult rr;
-  };
-  std::vector<Outcome> outcomes(starts.size());
-  start_pool(options_.threads).run(static_cast<int>(starts.size()), [&](int i) {
-    Outcome& o = outcomes[static_cast<std::size_t>(i)];
-    o.precoders = starts[static_cast<std::size_t>(i)].precoders;
-    o.ev = evaluate(problem, o.precoders);
-    repair_common(problem, o.precoders, o.ev);
-    nlp::SolverOptions so;
-    so.tol = options_.tolerance;
-    so.acceptable_tol = std::max(options_.tolerance, 1e-5);
-    so.max_iter = options_.max_iterations;
-    so.deadline = deadline;
-    so.warm_start = false;
-    o.rr = refine_direct(problem, np, o.precoders, o.ev, so);
-  });
+  nlp::SolverOptions so;
+  so.tol = options_.tolerance;
+  so.acceptable_tol = std::max(options_.tolerance, 1e-5);
+  so.max_iter = options_.max_iterations;
+  so.deadline = deadline;
+  so.warm_start = false;
+  std::vector<Refined> outcomes =
+      refine_starts(problem, np, starts, so, start_pool(options_.threads));
   bool have = false, hit_deadline = false, hit_limit = false;
   for (std::size_t i = 0; i < starts.size(); ++i) {
-    Outcome& o = outcomes[i];
+    Refined& o = outcomes[i];
     r.iterations += o.rr.iterations;
     hit_deadline = hit_deadline || o.rr.status == nlp::SolveStatus::kTimeLimit;
     hit_limit = hit_limit || o.rr.status == nlp::SolveStatus::kIterationLimit;
     r.trace.push_back(o.ev.objective);
     if (!have || o.ev.objective > r.evaluation.objective) {
       have = true;
-      r.precoders = std::move(o.precoders);
+      r.precoders = std::move(o.pc);
       r.evaluation = std::move(o.ev);
       r.message = "best start: " + starts[i].name;
     }

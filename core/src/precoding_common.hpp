@@ -106,6 +106,19 @@ struct RefineResult {
 RefineResult refine_direct(const PrecodingProblem& problem, const PrecodingProblem& np,
                            Precoders& pc, Evaluation& ev, const nlp::SolverOptions& so);
 
+/// An answer with its evaluation and the refinement that produced it.
+struct Refined {
+  Precoders pc;
+  Evaluation ev;
+  RefineResult rr;
+};
+/// The direct NLP from each start (its common stream repaired first), the starts spread over
+/// `pool`; element i belongs to starts[i] (implemented in direct.cpp). The direct baseline,
+/// and S2DC's flat-region fallback.
+std::vector<Refined> refine_starts(const PrecodingProblem& problem, const PrecodingProblem& np,
+                                   const std::vector<Start>& starts, const nlp::SolverOptions& so,
+                                   WorkerPool& pool);
+
 /// Assembles a QuadLogNlp over stream factors: block map, scalar variables, rows.
 class NlpBuilder {
  public:

@@ -770,11 +770,6 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
   std::size_t best = ranked.front();
   // Stage 3: the direct NLP polishes the `polish_candidates` best answers (on the pool, so the
   // second costs no wall time on two threads); the best polished answer wins.
-  struct Polished {
-    Precoders pc;
-    Evaluation ev;
-    RefineResult rr;
-  };
   // The candidates come from the starts themselves; the best copy whose revival was accepted (a
   // finalist or not) is polished as one more when it ends above the last of them (so the revival
   // never takes a polish away from a start).
@@ -797,7 +792,7 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
       add_candidate(i);
     break;
   }
-  std::vector<Polished> polished;
+  std::vector<Refined> polished;
   std::size_t chosen = 0;  // index into candidates / polished
   if (options_.polish && !deadline_hit) {
     nlp::SolverOptions so;
@@ -810,7 +805,7 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     const auto t_polish = Clock::now();
     polished.resize(candidates.size());
     pool.run(static_cast<int>(candidates.size()), [&](int c) {
-      Polished& pl = polished[static_cast<std::size_t>(c)];
+      Refined& pl = polished[static_cast<std::size_t>(c)];
       const StartOutcome& from = outcomes[candidates[static_cast<std::size_t>(c)]];
       pl.pc = from.best;
       pl.ev = from.best_ev;
@@ -831,9 +826,9 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
   // Flat-region fallback: where every answer ends at F = 0 (each DC path stuck where its rates
   // are stationary, e.g. a UAV whose GTs cannot out-rate its Eves with its common stream off),
   // the direct NLP is also run from the starts themselves, from Ipopt's cold barrier (the
-  // starts are far from any answer); the best F is kept.
-  // Decided on the starts' own answer (what the call returns with the revival off), so a copy
-  // that ends barely above 0 cannot take the fallback away.
+  // starts are far from any answer); the best F is kept. It is decided on the starts' own
+  // answers (what the call returns with the revival off), so a copy that ends barely above 0
+  // cannot take the fallback away.
   double answer_f = outcomes[best].best_ev.objective;
   if (!polished.empty() && polished[chosen].rr.improved) answer_f = polished[chosen].ev.objective;
   double originals_f = 0.0;
@@ -844,7 +839,7 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     for (std::size_t c = 0; c < polished_originals; ++c)
       originals_f = std::max(originals_f, polished[c].ev.objective);
   }
-  std::vector<Polished> flat;
+  std::vector<Refined> flat;
   std::size_t flat_best = starts.size();  // index into flat (starts.size(): none better)
   if (options_.flat_fallback && !deadline_hit && originals_f <= 0.0) {
     nlp::SolverOptions so;
@@ -853,14 +848,7 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     so.max_iter = options_.flat_fallback_iterations;
     so.deadline = deadline;
     so.warm_start = false;
-    flat.resize(starts.size());
-    pool.run(static_cast<int>(starts.size()), [&](int i) {
-      Polished& pl = flat[static_cast<std::size_t>(i)];
-      pl.pc = starts[static_cast<std::size_t>(i)].precoders;
-      pl.ev = evaluate(problem, pl.pc);
-      repair_common(problem, pl.pc, pl.ev);
-      pl.rr = refine_direct(problem, np, pl.pc, pl.ev, so);
-    });
+    flat = refine_starts(problem, np, starts, so, pool);
     double f = answer_f;
     for (std::size_t i = 0; i < flat.size(); ++i) {
       deadline_hit = deadline_hit || flat[i].rr.status == nlp::SolveStatus::kTimeLimit;
