@@ -17,6 +17,7 @@
 #include "hetuav/client/client.hpp"
 #include "hetuav/client/sim.hpp"
 #include "hetuav/environment.hpp"
+#include "hetuav/random_problem.hpp"
 #include "hetuav/server/service.hpp"
 
 namespace {
@@ -179,12 +180,15 @@ TEST(Client, SaturatedServiceRetryAfterIsHonoured) {
   cfg.solver_queue = 0;
   LiveServer srv(cfg);
   const auto problem = slot_problem("paper-4uav");
-  // One long solve holds the only worker.
+  // One long solve holds the only worker: issue 3's population instance 76 (4 UAVs, M = 4,
+  // 18 GTs) takes seconds, so its 2.5 s deadline ends it. (A paper-4uav slot-0 problem took
+  // ~0.3 s on a fast machine and sometimes freed the worker before the request below.)
+  const auto long_problem = hetuav::random_precoding_problem(7000 + 76);
   std::thread busy([&] {
     Client c(fast(srv.url()));
     hetuav::MethodOptions mo;
     mo.deadline_ms = 2500;
-    const auto r = c.precode(problem, "s2dc", mo);
+    const auto r = c.precode(long_problem, "s2dc", mo);
     EXPECT_TRUE(r.ok());
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
