@@ -79,6 +79,8 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.ipopt_max_iterations = as_int();
     else if (key == "ipopt_tolerance")
       o.ipopt_tolerance = v;
+    else if (key == "ipopt_relative_tolerance")
+      o.ipopt_relative_tolerance = v;
     else if (key == "polish")
       o.polish = v != 0.0;
     else if (key == "polish_max_iterations")
@@ -200,9 +202,10 @@ int main(int argc, char** argv) {
   app.add_option(
       "--s2dc", s2dc_overrides,
       "S2DC option overrides, KEY=VALUE,... (max_iterations, probe_iterations, finalists, "
-      "threads, ipopt_max_iterations, ipopt_tolerance, ipopt_mu_init, ipopt_warm_duals, "
-      "ipopt_warm_mu_init, cholesky, polish, polish_max_iterations, polish_warm_start, "
-      "polish_mu_init, extrapolate, penalty_initial, penalty_growth, penalty_max, relaxed_phase, "
+      "threads, ipopt_max_iterations, ipopt_tolerance, ipopt_relative_tolerance, ipopt_mu_init, "
+      "ipopt_warm_duals, ipopt_warm_mu_init, cholesky, polish, polish_max_iterations, "
+      "polish_warm_start, polish_mu_init, extrapolate, penalty_initial, penalty_growth, "
+      "penalty_max, relaxed_phase, "
       "tolerance, cold_retry_iterations, polish_candidates, common_finalist, "
       "revive_common_fraction, flat_fallback, flat_fallback_iterations)");
   int population = 0;

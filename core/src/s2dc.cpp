@@ -17,6 +17,9 @@
 namespace hetuav {
 namespace {
 
+// Relative distance under which two probe iterates count as one path (finalist picking).
+constexpr double kSamePathTolerance = 1e-6;
+
 using namespace detail;
 
 using nlp::CMat;
@@ -190,6 +193,21 @@ struct StartOutcome {
   bool revived = false;  // a revived step (run_start's `revive`) was accepted
   int iterations = 0;
 };
+
+// Whether two iterates hold the same stream matrices: every canonical factor within `relative`
+// of the other's (Frobenius norm). Two starts that reach the same iterate in the probe go on
+// along the same path.
+bool same_iterate(const Iterate& a, const Iterate& b, double relative) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    if (a[k].size() != b[k].size()) return false;
+    for (std::size_t s = 0; s < a[k].size(); ++s)
+      if ((a[k][s] - b[k][s]).norm() >
+          relative * std::max({a[k][s].norm(), b[k][s].norm(), 1e-300}))
+        return false;
+  }
+  return true;
+}
 
 // Switches off common streams whose common secrecy is not positive (or that carry no power).
 void sanitise_common(const PrecodingProblem& np, Iterate& it, Evaluation& ev) {
@@ -392,7 +410,11 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     flags.push_back(in.common_on);
     Surrogate sg = build_surrogate(in);
     nlp::SolverOptions so;
-    so.tol = o.ipopt_tolerance;
+    // Step tolerance: relative to the penalised objective at the step's start (a DC step need
+    // not be solved more finely than the outer loop's relative tolerance can see), never below
+    // ipopt_tolerance (near F = 0 that floor is what keeps the steps exact).
+    so.tol = std::max(o.ipopt_tolerance, o.ipopt_relative_tolerance *
+                                             std::abs(from_ev.objective + mu * penalty_sum(from)));
     so.mu_init = o.ipopt_mu_init;
     // This solve is the cold retry of the previous attempt (one retry per step).
     const bool retrying = std::exchange(cold_retry, false);
@@ -401,7 +423,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       so.warm_multipliers = duals;
       so.mu_init = o.ipopt_warm_mu_init;
     }
-    so.acceptable_tol = std::max(o.ipopt_tolerance, 1e-6);
+    so.acceptable_tol = std::max(so.tol, 1e-6);
     so.max_iter = retrying ? o.cold_retry_iterations : o.ipopt_max_iterations;
     // Whether a rejected or failed answer of this solve earns a cold retry.
     auto retry_cold = [&](nlp::SolveStatus st) {
@@ -554,6 +576,8 @@ void S2dcOptions::validate() const {
     throw std::invalid_argument("polish_mu_init must be finite and > 0");
   if (ipopt_max_iterations < 1) throw std::invalid_argument("ipopt_max_iterations must be >= 1");
   if (!(ipopt_tolerance > 0.0)) throw std::invalid_argument("ipopt_tolerance must be > 0");
+  if (!(ipopt_relative_tolerance >= 0.0 && ipopt_relative_tolerance < 1.0))
+    throw std::invalid_argument("ipopt_relative_tolerance must be in [0, 1)");
   if (!(ipopt_mu_init > 0.0)) throw std::invalid_argument("ipopt_mu_init must be > 0");
   if (!(ipopt_warm_mu_init > 0.0)) throw std::invalid_argument("ipopt_warm_mu_init must be > 0");
   if (cold_retry_iterations < 0 || cold_retry_iterations > 10000)
@@ -693,11 +717,24 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     });
     return v;
   };
+  // A finalist is a start that can still go on (not converged in the probe, budget left) and
+  // whose probe iterate is not another finalist's (two starts that meet in the probe, as SLNR
+  // and null-steering beams often do, would take two slots for one path).
+  auto can_go_on = [&](std::size_t i) {
+    const StartOutcome& o = outcomes[i];
+    return !o.converged && o.iterations < options_.max_iterations;
+  };
   const std::vector<std::size_t> order = by_promise(0, originals);
-  std::vector<std::size_t> picked(
-      order.begin(),
-      order.begin() + static_cast<std::ptrdiff_t>(
-                          std::min(order.size(), static_cast<std::size_t>(options_.finalists))));
+  std::vector<std::size_t> picked;
+  for (const std::size_t i : order) {
+    if (picked.size() >= static_cast<std::size_t>(options_.finalists)) break;
+    if (!can_go_on(i)) continue;
+    if (std::any_of(picked.begin(), picked.end(), [&](std::size_t f) {
+          return same_iterate(outcomes[f].it, outcomes[i].it, kSamePathTolerance);
+        }))
+      continue;
+    picked.push_back(i);
+  }
   // One finalist with a common stream: such a start climbs slowly in the probe (its common
   // stream serves several GTs, so its iterate stays of higher rank), and without it the
   // common-stream optima are never reached (population instance 99: the three common-off starts
@@ -710,18 +747,15 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
   };
   if (options_.common_finalist && picked.size() >= 2 &&
       std::none_of(picked.begin(), picked.end(), has_common)) {
-    for (std::size_t f = picked.size(); f < order.size(); ++f) {
-      if (has_common(order[f])) {
-        picked.back() = order[f];
+    for (const std::size_t i : order) {
+      if (can_go_on(i) && has_common(i)) {
+        picked.back() = i;
         break;
       }
     }
   }
   std::vector<std::size_t> go_on;
-  for (const std::size_t i : picked) {
-    const StartOutcome& o = outcomes[i];
-    if (!deadline_hit && !o.converged && o.iterations < options_.max_iterations) go_on.push_back(i);
-  }
+  if (!deadline_hit) go_on = picked;
   // Only copies whose revival was accepted: the others ran the start's own path.
   for (const std::size_t r : by_promise(originals, outcomes.size())) {
     const StartOutcome& o = outcomes[r];

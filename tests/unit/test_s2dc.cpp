@@ -10,10 +10,13 @@
 
 #include "hetuav/baselines.hpp"
 #include "hetuav/codebook.hpp"
+#include "hetuav/environment.hpp"
 #include "hetuav/population.hpp"
 #include "hetuav/random.hpp"
 #include "hetuav/random_problem.hpp"
 #include "hetuav/s2dc.hpp"
+#include "hetuav/scenario.hpp"
+#include "hetuav/simple_policies.hpp"
 #include "nlp/nlp.hpp"
 
 namespace {
@@ -552,6 +555,9 @@ TEST(SolverFaults, IpoptAtItsIterationLimitEveryStep) {
   o.ipopt_max_iterations = 1;   // every convex step stops at Ipopt's limit with a point
   o.cold_retry_iterations = 1;  // and so does the cold retry of a rejected one
   o.polish_max_iterations = 1;
+  // Steps solved to the absolute 1e-6: with the relative tolerance, a step that starts within
+  // it is `optimal` after one iteration and this path is not exercised.
+  o.ipopt_relative_tolerance = 0.0;
   for (std::uint64_t t = 0; t < 6; ++t) {
     const auto prob = random_problem(920 + t);
     if (prob.served_count() == 0) continue;
@@ -602,6 +608,48 @@ TEST(Codebook, EntriesMatchTheirClosedFormsAndStayFeasible) {
 // polished answers end at F = 0 (UAV 2's common stream is off and its GTs cannot out-rate its
 // Eves privately, so each DC path is stationary there); the direct NLP from the starts, which the
 // fallback runs then, reaches ~0.106. Without the fallback the answer stays at 0.
+// Two starts that meet in the probe take one finalist slot, not two. scale-2 (seed 30) after
+// 19 random slots: the SLNR and null-steering starts reach the same iterate in their three probe
+// steps; when both went on, the matched filter with a common stream (the start of the best
+// answer, F 22.8 against 11.7) was left out of the finalists.
+TEST(S2dc, StartsThatMeetInTheProbeTakeOneFinalistSlot) {
+  const hetuav::Scenario sc = hetuav::make_builtin_scenario("scale-2", 30);
+  hetuav::Environment env(sc, std::make_shared<hetuav::MrtPrecoder>());
+  env.reset(30);
+  hetuav::StepResult r;
+  for (int t = 0; t < 20; ++t)
+    r = env.step(
+        hetuav::random_actions(env.action_space(), static_cast<int>(sc.uavs.size()), 30, t));
+  const hetuav::PrecodingProblem p = env.problem_at(r.positions, r.slot);
+  const hetuav::S2dcOptions o;
+  hetuav::S2dcDiagnostics d;
+  const auto rep = hetuav::S2dcPrecoder(o).precode(p, nullptr, &d);
+  const auto probe_steps = static_cast<std::size_t>(o.probe_iterations);
+  // A start's probe steps: Ipopt iterations and outcome of each.
+  auto probe_trace = [&](const hetuav::S2dcDiagnostics::StartTrace& s) {
+    std::vector<std::pair<int, std::string>> v;
+    for (std::size_t l = 0; l < std::min(probe_steps, s.step_ipopt_iterations.size()); ++l)
+      v.emplace_back(s.step_ipopt_iterations[l], s.step_status[l]);
+    return v;
+  };
+  int meeting_pairs = 0;
+  for (std::size_t a = 0; a < d.starts.size(); ++a)
+    for (std::size_t b = a + 1; b < d.starts.size(); ++b) {
+      const auto& sa = d.starts[a];
+      const auto& sb = d.starts[b];
+      if (sa.step_ipopt_iterations.size() < probe_steps || probe_trace(sa) != probe_trace(sb))
+        continue;
+      ++meeting_pairs;
+      // Same probe path: at most one of the two went on past the probe.
+      EXPECT_FALSE(sa.step_ipopt_iterations.size() > probe_steps &&
+                   sb.step_ipopt_iterations.size() > probe_steps)
+          << sa.start << " and " << sb.start << " both went on";
+    }
+  RecordProperty("f", std::to_string(rep.evaluation.objective));
+  if (meeting_pairs == 0) GTEST_SKIP() << "no two starts meet in the probe in this build";
+  EXPECT_GT(rep.evaluation.objective, 20.0) << d.chosen_start;
+}
+
 TEST(S2dc, FlatRegionFallsBackToTheDirectNlpFromTheStarts) {
   hetuav::S2dcOptions bad;
   bad.flat_fallback_iterations = 0;
@@ -639,9 +687,10 @@ TEST(S2dc, FlatRegionFallsBackToTheDirectNlpFromTheStarts) {
   rev.revive_common_fraction = 0.05;
   EXPECT_GE(hetuav::S2dcPrecoder(rev).precode(p, nullptr).evaluation.objective,
             r.evaluation.objective);
-  // A deadline inside the fallback: status deadline, a feasible answer.
+  // A deadline inside the fallback (half-way between the end of the DC stages, timed without
+  // the fallback, and the end of the fallback): status deadline, a feasible answer.
   hetuav::S2dcOptions late;
-  late.deadline_ms = 0.7 * r.solve_ms;
+  late.deadline_ms = 0.5 * (r_off.solve_ms + r.solve_ms);
   const auto rd = hetuav::S2dcPrecoder(late).precode(p, nullptr);
   EXPECT_EQ(rd.status, hetuav::PrecodeStatus::kDeadline);
   EXPECT_TRUE(rd.evaluation.common_constraint_ok(1e-6));

@@ -31,7 +31,8 @@
 //   creeps; after each step the move is extrapolated (factor 2..64) while the true penalised
 //   objective improves.
 // - Stages: every start gets `probe_iterations` DC iterations, the `finalists` most promising
-//   continue to `max_iterations`, then (optionally) the exact direct NLP polishes the best
+//   continue to `max_iterations` (starts that converged in the probe or met another finalist's
+//   iterate there are skipped), then (optionally) the exact direct NLP polishes the best
 //   rank-one answer. The starts of a stage run concurrently on `threads` threads. Where every
 //   answer ends at F = 0, the direct NLP also runs from the starts (flat_fallback).
 // - Starts: SLNR and null-steering (zf) beams with the common stream off, matched filter with
@@ -71,6 +72,9 @@ struct S2dcOptions {
   /// Starts that continue to max_iterations after the probe, the most promising first (by the
   /// better of their best rank-one F and their SDR iterate's F). A start with a common stream
   /// often climbs slowly at first and ends far above the others, so one finalist is myopic.
+  /// Only starts that can go on count (not converged in the probe), and a start whose probe
+  /// iterate equals a finalist's (relative 1e-6: SLNR and null-steering beams often meet) is
+  /// passed over for the next.
   int finalists = 3;
   /// With finalists >= 2: when no finalist still has a common stream on after the probe, the
   /// most promising start that has one replaces the last finalist.
@@ -97,7 +101,13 @@ struct S2dcOptions {
   bool use_slnr_start = true;
   bool use_mrt_starts = true;
   int ipopt_max_iterations = 60;  ///< per convex step (a step that needs more is discarded)
-  double ipopt_tolerance = 1e-6;  ///< Ipopt tol per step (the monotone safeguard rejects bad steps)
+  double ipopt_tolerance = 1e-6;  ///< Ipopt tol per step, the floor (see below)
+  /// Each step's Ipopt tol is max(ipopt_tolerance, ipopt_relative_tolerance * |J|), J the true
+  /// penalised objective at the step's start (0: always ipopt_tolerance). The outer loop stops
+  /// at a relative gain of `tolerance`; solving each surrogate to an absolute 1e-6 where F is
+  /// large spends Ipopt iterations that no accepted step needs (the monotone safeguard still
+  /// rejects any step that lowers J).
+  double ipopt_relative_tolerance = 1e-4;
   /// Ipopt's initial barrier parameter: each step starts at a feasible point near its optimum.
   double ipopt_mu_init = 1e-3;
   /// Start each step's solve from the previous step's multipliers when the surrogate has the
