@@ -24,23 +24,32 @@ using Clock = std::chrono::steady_clock;
 struct DirectModel {
   std::unique_ptr<nlp::QuadLogNlp> nlp;
   std::vector<std::vector<int>> block;
+  std::vector<CMat> basis;  // per block: w = U z (empty: the identity)
 };
 
 DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const Evaluation& ev) {
   const int K = np.uavs();
   const RsmaTerms T{np};
+  // A UAV whose common stream is off at the start keeps it off: at w_c = 0 its common rates
+  // and their gradients vanish (the rates are quadratic in w_c), so its common rows would be
+  // active constraints without a gradient, a KKT system Ipopt can only regularise into its
+  // restoration phase. S2DC switches such streams off the same way (sanitise_common).
   std::vector<std::vector<bool>> variable(static_cast<std::size_t>(K));
+  std::vector<bool> common_on(static_cast<std::size_t>(K), false);
   for (int k = 0; k < K; ++k) {
-    const std::size_t n = np.served[static_cast<std::size_t>(k)].size();
-    variable[static_cast<std::size_t>(k)].assign(n + 1, n > 0);
+    const auto uk = static_cast<std::size_t>(k);
+    const std::size_t n = np.served[uk].size();
+    variable[uk].assign(n + 1, n > 0);
+    common_on[uk] = n > 0 && !start[uk].empty() && start[uk].front().squaredNorm() > 0.0;
+    variable[uk][0] = common_on[uk];
   }
-  NlpBuilder nb(np, variable, 1);
+  NlpBuilder nb(np, variable, 1, nlp::BlockForm::kCholesky, &start);  // no phase gauge
   // sign * log2 X added to a "row <= 0" through a slack that can only over-state the row:
   // +log2 X gets y >= X/X0, -log2 X gets y <= X/X0.
   auto add_log = [&](QuadLogRow& row, const Affine& X, double sign) {
     const double x0 = X.value(start);
     const int y = nb.slack(X, x0, x0, /*upper=*/sign < 0);
-    row.logs.emplace_back(y, sign);
+    if (y >= 0) row.logs.emplace_back(y, sign);  // else X is the constant x0
     row.constant += sign * std::log2(x0);
   };
   const int phi = nb.scalar(-nlp::kInf, nlp::kInf, ev.objective);
@@ -51,9 +60,12 @@ DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const
     if (n == 0) continue;
     const std::vector<int> eves = np.eves_of(k);
     const double tau0 = ev.uavs[uk].max_eve_common_rate;
-    const int c = nb.scalar(0.0, nlp::kInf, std::max(0.0, ev.uavs[uk].min_gt_common_rate - tau0));
-    const int tau = eves.empty() ? -1 : nb.scalar(0.0, nlp::kInf, tau0);
+    const int c = common_on[uk] ? nb.scalar(0.0, nlp::kInf,
+                                            std::max(0.0, ev.uavs[uk].min_gt_common_rate - tau0))
+                                : -1;
+    const int tau = eves.empty() || !common_on[uk] ? -1 : nb.scalar(0.0, nlp::kInf, tau0);
     for (int i : served) {  // c + tau <= log2 B_i - log2 N_i
+      if (c < 0) break;
       QuadLogRow r;
       r.linear.emplace_back(c, 1.0);
       if (tau >= 0) r.linear.emplace_back(tau, 1.0);
@@ -63,6 +75,7 @@ DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const
       nb.row(std::move(r));
     }
     for (int e : eves) {  // log2 U_e - log2 Z_e <= tau
+      if (tau < 0) break;
       QuadLogRow r;
       add_log(r, T.eve_U(k, e), +1.0);
       add_log(r, T.eve_Z(k, e), -1.0);
@@ -86,7 +99,7 @@ DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const
       }
       QuadLogRow r;  // phi <= c/n + log2 N_i - log2 D_i - sigma
       r.linear.emplace_back(phi, 1.0);
-      r.linear.emplace_back(c, -1.0 / n);
+      if (c >= 0) r.linear.emplace_back(c, -1.0 / n);
       add_log(r, T.gt_N(k, i), -1.0);
       add_log(r, T.gt_D(k, i, j), +1.0);
       if (sigma >= 0) r.linear.emplace_back(sigma, 1.0);
@@ -98,6 +111,7 @@ DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const
   f.linear.emplace_back(phi, -1.0);
   DirectModel m;
   m.block = nb.blocks();
+  m.basis = nb.bases();
   m.nlp = nb.build(std::move(f), start);
   return m;
 }
@@ -117,7 +131,11 @@ RefineResult refine_direct(const PrecodingProblem& problem, const PrecodingProbl
   Iterate x = start;
   for (std::size_t k = 0; k < x.size(); ++k) {
     for (std::size_t st = 0; st < x[k].size(); ++st)
-      if (m.block[k][st] >= 0) x[k][st] = m.nlp->block_value(res.x.data(), m.block[k][st]);
+      if (const int b = m.block[k][st]; b >= 0) {
+        const CMat z = m.nlp->block_value(res.x.data(), b);
+        const CMat& U = m.basis[static_cast<std::size_t>(b)];
+        x[k][st] = U.size() == 0 ? z : CMat(U * z);
+      }
     project_power(x[k]);
   }
   Precoders cand = recover(problem, x);

@@ -301,11 +301,34 @@ Affine RsmaTerms::eve_U(int k, int e) const {
 }
 
 NlpBuilder::NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector<bool>>& variable,
-                       int columns, nlp::BlockForm form)
+                       int columns, nlp::BlockForm form, const Iterate* basis)
     : np_(np), columns_(columns), form_(form) {
+  if (basis && (columns != 1 || form != nlp::BlockForm::kCholesky))
+    throw std::logic_error("NlpBuilder: a basis needs rank-one blocks in the Cholesky form");
   block_.resize(variable.size());
   for (std::size_t k = 0; k < variable.size(); ++k)
-    for (bool v : variable[k]) block_[k].push_back(v ? blocks_++ : -1);
+    for (std::size_t s = 0; s < variable[k].size(); ++s) {
+      block_[k].push_back(variable[k][s] ? blocks_++ : -1);
+      if (!variable[k][s]) continue;
+      CMat U;
+      if (basis) {
+        const CMat& w = (*basis)[k][s];
+        const double norm = w.norm();
+        if (norm > 0.0) {
+          // A Householder reflector maps w/|w| to r e1 (|r| = 1); its first column times r
+          // is w/|w|, and scaling one column by a unit phase keeps it unitary.
+          const Eigen::HouseholderQR<CMat> qr(w.col(0) / norm);
+          U = qr.householderQ();
+          U.col(0) *= qr.matrixQR()(0, 0);
+        }
+      }
+      basis_.push_back(std::move(U));
+    }
+}
+
+CMat NlpBuilder::stream_of(int b, const CMat& z) const {
+  const CMat& U = basis_[static_cast<std::size_t>(b)];
+  return U.size() == 0 ? z : CMat(U * z);
 }
 
 int NlpBuilder::scalar(double lo, double hi, double start) {
@@ -317,11 +340,20 @@ void NlpBuilder::add_affine(nlp::QuadLogRow& row, const Affine& a, double scale)
   for (const auto& t : a.terms) {
     const int b = block(t.k, t.s);
     if (b < 0) continue;
-    row.quad.emplace_back(b, (scale * t.coef) * (*t.h * t.h->adjoint()));
+    const CMat& U = basis_[static_cast<std::size_t>(b)];
+    if (U.size() == 0) {
+      row.quad.emplace_back(b, (scale * t.coef) * (*t.h * t.h->adjoint()));
+    } else {
+      const CVec g = U.adjoint() * *t.h;  // h^H w = (U^H h)^H z
+      row.quad.emplace_back(b, (scale * t.coef) * (g * g.adjoint()));
+    }
   }
 }
 
 int NlpBuilder::slack(const Affine& X, double xr, double start, bool upper) {
+  if (std::none_of(X.terms.begin(), X.terms.end(),
+                   [&](const Affine::Term& t) { return block(t.k, t.s) >= 0; }))
+    return -1;
   const int y = scalar(1.0 / xr, nlp::kInf, start / xr);  // X >= 1 always
   nlp::QuadLogRow r;                                      // y - X/xr <= 0 (upper) or >= 0
   r.linear.emplace_back(y, 1.0);
@@ -365,8 +397,18 @@ std::unique_ptr<nlp::QuadLogNlp> NlpBuilder::build(nlp::QuadLogRow objective,
     for (std::size_t s = 0; s < block_[k].size(); ++s)
       if (block_[k][s] >= 0) {
         const CMat& V = start[k][s];
-        blocks[static_cast<std::size_t>(block_[k][s])] =
-            form_ == nlp::BlockForm::kCholesky ? cholesky_factor(V) : V;
+        CMat& B = blocks[static_cast<std::size_t>(block_[k][s])];
+        if (form_ != nlp::BlockForm::kCholesky) {
+          B = V;
+        } else if (columns_ == 1) {  // z = U^H w, its phase turned so that z_0 is real >= 0
+          const CMat& U = basis_[static_cast<std::size_t>(block_[k][s])];
+          B = U.size() == 0 ? CMat(V.col(0)) : CMat(U.adjoint() * V.col(0));
+          const double a = std::abs(B(0, 0));
+          if (a > 0.0) B *= std::conj(B(0, 0)) / a;
+          B(0, 0) = a;
+        } else {
+          B = cholesky_factor(V);
+        }
       }
   std::vector<double> x0;
   for (const auto& sc : scalars_) x0.push_back(sc.start);

@@ -124,8 +124,18 @@ class NlpBuilder {
  public:
   /// Maps stream (k, s) to a matrix block when variable[k][s]: M x columns factors (kCholesky:
   /// columns = M, lower triangular).
+  /// With `basis` (rank-one blocks only: columns = 1, kCholesky), every block b of a stream that
+  /// is nonzero there is held in a basis U_b whose first vector is that stream's direction:
+  /// w = U_b z with z_0 real. That fixes each vector's phase (w and w e^{j theta} give one
+  /// W = w w^H, a singular direction of every Hessian) on the slice through the start that is
+  /// orthogonal to the phase orbit, Im(w_start^H w) = 0; holding w_0 itself real instead is
+  /// badly conditioned wherever w_0 is small (the slice is then nearly along the orbit).
   NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector<bool>>& variable,
-             int columns, nlp::BlockForm form = nlp::BlockForm::kFactor);
+             int columns, nlp::BlockForm form = nlp::BlockForm::kFactor,
+             const Iterate* basis = nullptr);
+  /// The stream held by block b at its NLP value z: U_b z (z without a basis).
+  CMat stream_of(int b, const CMat& z) const;
+  const std::vector<CMat>& bases() const { return basis_; }
   int block(int k, int s) const {
     return block_[static_cast<std::size_t>(k)][static_cast<std::size_t>(s)];
   }
@@ -136,6 +146,9 @@ class NlpBuilder {
   void add_affine(nlp::QuadLogRow& row, const Affine& a, double scale) const;
   /// Slack y for log2 X, scaled by the reference value xr: y <= X/xr (upper = true) or
   /// y >= X/xr, started at X(start)/xr. Returns y; log2 X ~ log2 y + log2 xr.
+  /// Returns -1 (no slack, no row) when no term of X is a variable stream: X is then the
+  /// constant xr, log2 X = log2 xr, and a slack would be pinned between its bound 1 and its row
+  /// (an NLP without an interior, which Ipopt's restoration phase fails on).
   int slack(const Affine& X, double xr, double start, bool upper);
   /// Adds kappa * (tangent of log2 X at the point where X = xl) to a row.
   void add_tangent(nlp::QuadLogRow& row, const Affine& X, double xl, double kappa) const;
@@ -149,6 +162,7 @@ class NlpBuilder {
   nlp::BlockForm form_;
   int blocks_ = 0;
   std::vector<std::vector<int>> block_;
+  std::vector<CMat> basis_;  // per block: U_b, or empty (the identity)
   struct ScalarSpec {
     double lo, hi, start;
   };

@@ -76,7 +76,7 @@ Surrogate build_surrogate(const StepInputs& in) {
     const auto [y, lx] = log_slack(X);
     QuadLogRow r;
     tangent(r, T.eve_U(k, e));
-    r.logs.emplace_back(y, -1.0);
+    if (y >= 0) r.logs.emplace_back(y, -1.0);  // else X is the constant 2^lx
     r.constant -= lx;
     r.linear.emplace_back(bound, -1.0);
     r.hi = 0.0;
@@ -106,7 +106,7 @@ Surrogate build_surrogate(const StepInputs& in) {
         QuadLogRow r;
         r.linear.emplace_back(c, 1.0);
         if (tau >= 0) r.linear.emplace_back(tau, 1.0);
-        r.logs.emplace_back(yB, -1.0);
+        if (yB >= 0) r.logs.emplace_back(yB, -1.0);
         r.constant -= lB;
         tangent(r, T.gt_N(k, i));
         r.hi = 0.0;
@@ -133,7 +133,7 @@ Surrogate build_surrogate(const StepInputs& in) {
           for (int e : eves) eve_row(k, e, T.eve_Y(k, e, j), sigma);
         }
         const auto [yN, lN] = log_slack(T.gt_N(k, i));
-        obj.logs.emplace_back(yN, -1.0);
+        if (yN >= 0) obj.logs.emplace_back(yN, -1.0);
         obj.constant -= lN;
         tangent(obj, T.gt_D(k, i, j));
         if (sigma >= 0) obj.linear.emplace_back(sigma, 1.0);

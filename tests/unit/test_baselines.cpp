@@ -4,6 +4,7 @@
 
 #include "hetuav/baselines.hpp"
 #include "hetuav/random.hpp"
+#include "hetuav/random_problem.hpp"
 
 namespace {
 
@@ -76,6 +77,25 @@ TEST(Direct, ThreadsDoNotChangeTheAnswer) {
     EXPECT_EQ(r1.iterations, r3.iterations) << t;
     EXPECT_EQ(r1.message, r3.message) << t;
     EXPECT_EQ(r1.precoders[0].priv, r3.precoders[0].priv) << t;
+  }
+}
+
+// Population instance 27 (2 UAVs, M = 2, 5 GTs, 3 Eves) used to give 4.26 or 6.09 from one
+// call to the next in one process: its starts' NLPs failed the KKT factorisation (a phase gauge
+// per vector, gradient-free rows of switched-off common streams, too few negative eigenvalues
+// counted in 2x2 pivots), so Ipopt went to its restoration phase through its fallback, which
+// reads line-search reference values it never set (Ipopt 3.11; valgrind: "depends on
+// uninitialised value(s)" in RestoFilterConvergenceCheck). Now every start solves without it.
+TEST(Direct, RepeatedCallsGiveOneAnswer) {
+  for (const std::uint64_t t : {27, 33}) {
+    const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + t);
+    const double f0 = hetuav::DirectPrecoder().precode(p, nullptr).evaluation.objective;
+    for (int r = 0; r < 4; ++r) {
+      hetuav::DirectOptions o;
+      o.threads = 1 + r % 2;
+      EXPECT_EQ(hetuav::DirectPrecoder(o).precode(p, nullptr).evaluation.objective, f0)
+          << "instance " << t << ", call " << r;
+    }
   }
 }
 

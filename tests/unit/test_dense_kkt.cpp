@@ -235,6 +235,57 @@ TEST(DenseKkt, SparseFactorisationMatchesAnEigensolverOnIpoptShapedSystems) {
   EXPECT_GE(without_tail, 40) << "so are factorisations without one";
 }
 
+// Ipopt's inertia correction adds delta_x up to 1e20 to the Hessian block of [H + delta_x I,
+// J^T; J, 0]; with J of full row rank the inertia is then exactly (n, m, 0), however small the
+// Schur complement -J J^T / delta_x gets. A constraint node with a zero diagonal is pivoted
+// with its largest neighbour as a 2x2 block [[0, b], [b, delta_x]], whose negative eigenvalue
+// -b^2 / delta_x vanishes beside delta_x / 2 in floating point: counted from the eigenvalues
+// it came out 0 (and was dropped), so the factorisation reported too few negative eigenvalues
+// and Ipopt, seeing "wrong inertia" at every delta_x, went to its restoration phase (direct-NLP
+// starts ended in "Restoration Failed"). The count now comes from the block's determinant.
+TEST(DenseKkt, InertiaIsExactWhateverTheHessianShift) {
+  // The smallest case: the constraint node first, so it is the first pivot candidate.
+  for (const double shift : {1e2, 1e8, 1e16}) {
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3, 3);
+    A(0, 1) = A(1, 0) = 0.1;  // constraint 0 on variable 1
+    A(1, 1) = shift;
+    A(2, 2) = 1.0;
+    hetuav::Rng rng(3);
+    Triplets t = to_triplets(A, rng);
+    Factor f = factorise_with(t, dk::Method::kSparse);
+    ASSERT_EQ(f.info[0], 0) << "shift " << shift;
+    EXPECT_EQ(f.info[14], 1) << "shift " << shift;
+  }
+  hetuav::Rng rng(29);
+  for (int trial = 0; trial < 60; ++trial) {
+    const int n = 8 + trial % 23, m = 2 + trial % 7;
+    const double shift = std::pow(10.0, 2.0 + (trial % 5) * 4.0);  // 1e2 .. 1e18
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(n + m, n + m);
+    for (int i = 0; i < n; ++i) A(i, i) = shift + rng.normal();
+    for (int c = 0; c < n; ++c) {
+      const int i = static_cast<int>(rng.uniform() * n), j = static_cast<int>(rng.uniform() * n);
+      if (i != j) A(i, j) = A(j, i) = rng.normal();
+    }
+    for (int r = 0; r < m; ++r) {  // row r: its own variable r (full row rank) and a few more
+      A(n + r, r) = A(r, n + r) = std::pow(10.0, rng.uniform(-2.0, 1.0));
+      for (int j = m; j < n; ++j)
+        if (rng.uniform() < 0.2) A(n + r, j) = A(j, n + r) = rng.normal();
+    }
+    Eigen::PermutationMatrix<Eigen::Dynamic> P(n + m);
+    P.setIdentity();
+    for (int i = n + m - 1; i > 0; --i)
+      std::swap(P.indices()[i], P.indices()[static_cast<int>(rng.uniform() * (i + 1))]);
+    const Eigen::MatrixXd B = P * A * P.transpose();
+    Triplets t = to_triplets(B, rng);
+    for (const dk::Method method : {dk::Method::kSparse, dk::Method::kDense}) {
+      Factor f = factorise_with(t, method);
+      ASSERT_EQ(f.info[0], 0) << "trial " << trial;
+      EXPECT_EQ(f.info[14], m) << "trial " << trial << " shift " << shift
+                               << (method == dk::Method::kSparse ? " sparse" : " dense");
+    }
+  }
+}
+
 TEST(DenseKkt, SparseFactorisationUsesTwoByTwoPivotsAndJudgesSingularTailsLikeBunchKaufman) {
   // [[0, 1], [1, 0]] (+ an isolated positive node): no 1x1 pivot is acceptable.
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3, 3);

@@ -69,15 +69,24 @@ long long real_space(long long n, long long nz) { return nz + 2 * n * n + kWorkP
 long long int_space(long long n) { return kHeader + 4 * n + 1 + n * (n - 1) / 2 + n; }
 
 // Eigenvalue signs of the symmetric 2x2 block [[a, b], [b, c]]: (negative,
-// zero) counts.
+// zero) counts. From the determinant and the trace, not from the eigenvalues
+// themselves: where |a| >> |c| the small eigenvalue mean - radius is a
+// difference of two nearly equal numbers and can come out 0 or of the wrong
+// sign (a block [[1e8, 1], [1, 0]] has eigenvalues 1e8 and -1e-8), which miscounts
+// the inertia Ipopt's step acceptance rests on. |det| <= tiny counts one zero.
 void block_inertia(double a, double b, double c, double tiny, int& neg, int& zero) {
-  const double mean = 0.5 * (a + c);
-  const double radius = std::hypot(0.5 * (a - c), b);
-  for (const double lambda : {mean - radius, mean + radius}) {
-    if (std::abs(lambda) <= tiny)
+  const double det = a * c - b * b;
+  const double trace = a + c;
+  if (std::abs(det) <= tiny) {  // one eigenvalue ~0, the other ~trace
+    ++zero;
+    if (std::abs(trace) <= tiny)
       ++zero;
-    else if (lambda < 0.0)
+    else if (trace < 0.0)
       ++neg;
+  } else if (det < 0.0) {
+    ++neg;  // one of each sign
+  } else if (trace < 0.0) {
+    neg += 2;  // same sign, the trace's
   }
 }
 

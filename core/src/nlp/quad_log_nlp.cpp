@@ -46,8 +46,8 @@ QuadLogNlp::QuadLogNlp(int antennas, int columns, int blocks, int scalars, Block
     : M_(antennas), C_(columns), blocks_(blocks), scalars_(scalars) {
   if (M_ < 1 || C_ < 1 || blocks_ < 0 || scalars_ < 0)
     throw std::invalid_argument("QuadLogNlp: bad sizes");
-  if (form == BlockForm::kCholesky && C_ != M_)
-    throw std::invalid_argument("QuadLogNlp: the Cholesky form needs columns = M");
+  if (form == BlockForm::kCholesky && C_ != M_ && C_ != 1)
+    throw std::invalid_argument("QuadLogNlp: the Cholesky form needs columns = M or 1");
   block_size_ = 2 * M_ * C_;
   n_ = blocks_ * block_size_ + scalars_;
   x_lo_.assign(static_cast<std::size_t>(n_), -kInf);
@@ -60,7 +60,8 @@ QuadLogNlp::QuadLogNlp(int antennas, int columns, int blocks, int scalars, Block
           const auto re = static_cast<std::size_t>(block_offset(b) + c * 2 * M_ + m);
           const auto im = re + static_cast<std::size_t>(M_);
           x_hi_[re] = m == c ? kInf : 0.0;  // above the diagonal: 0; the diagonal >= 0, real
-          x_lo_[re] = 0.0;
+          // (a single column: w_0 real of either sign, so no bound the iterates must stop at)
+          x_lo_[re] = C_ == 1 ? -kInf : 0.0;
           x_lo_[im] = x_hi_[im] = 0.0;
         }
 }
