@@ -1,8 +1,16 @@
 // The quad-log NLP's exact derivatives against central finite differences.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
 #include <Eigen/Eigenvalues>
+
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <thread>
 
 #include "hetuav/random.hpp"
 #include "nlp/quad_log_nlp.hpp"
@@ -173,6 +181,67 @@ TEST(QuadLogNlp, CholeskyAndFullFactorsReachTheMinimumEigenvalue) {
         }
       }
     }
+}
+
+// The rank-one Cholesky form (columns = 1: w_0 real, of either sign, no phase gauge) reaches
+// the same minimum: min w^H G w over |w| = 1 is lambda_min(G), from any start.
+TEST(QuadLogNlp, RankOneCholeskyFormReachesTheMinimumEigenvalue) {
+  hetuav::Rng rng(13);
+  for (int M = 1; M <= 4; ++M)
+    for (int trial = 0; trial < 3; ++trial) {
+      QuadLogNlp q(M, 1, 1, 0, hetuav::nlp::BlockForm::kCholesky);
+      const CMat G = random_hermitian(rng, M);
+      QuadLogRow f;
+      f.quad.emplace_back(0, G);
+      q.set_objective(f);
+      QuadLogRow norm;
+      norm.quad.emplace_back(0, CMat::Identity(M, M));
+      norm.lo = norm.hi = 1.0;
+      q.add_row(norm);
+      q.finalize();
+      CMat w(M, 1);
+      for (int i = 0; i < M; ++i) w(i, 0) = {rng.normal(), rng.normal()};
+      w(0, 0) = (trial == 0 ? -1.0 : 1.0) * std::abs(w(0, 0));  // a negative w_0 is allowed
+      q.set_start({w}, {});
+      hetuav::nlp::SolverOptions so;
+      so.warm_start = false;
+      const auto r = hetuav::nlp::solve(q, so);
+      ASSERT_FALSE(r.x.empty()) << "M " << M << ": " << r.message;
+      const double lmin = Eigen::SelfAdjointEigenSolver<CMat>(G).eigenvalues()[0];
+      EXPECT_NEAR(r.objective, lmin, kEigTol * std::max(1.0, std::abs(lmin))) << "M " << M;
+      EXPECT_EQ(q.block_value(r.x.data(), 0)(0, 0).imag(), 0.0) << "M " << M;
+    }
+}
+
+// HETUAV_IPOPT_LOG_DIR: an Ipopt application created while it is set (each thread has its
+// own) appends its solves' logs to a file there; none is written otherwise.
+TEST(Nlp, IpoptLogsGoToFilesOnlyWhenAsked) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("hetuav-ipopt-log-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  auto solve_on_new_thread = [] {
+    std::thread t([] {
+      hetuav::Rng rng(5);
+      EigProblem p = min_eigen_problem(rng, 2, hetuav::nlp::BlockForm::kCholesky);
+      hetuav::nlp::SolverOptions so;
+      so.warm_start = false;
+      EXPECT_FALSE(hetuav::nlp::solve(p.q, so).x.empty());
+    });
+    t.join();
+  };
+  solve_on_new_thread();
+  EXPECT_TRUE(std::filesystem::is_empty(dir)) << "no log without the variable";
+  ::setenv("HETUAV_IPOPT_LOG_DIR", dir.c_str(), 1);
+  solve_on_new_thread();
+  ::unsetenv("HETUAV_IPOPT_LOG_DIR");
+  std::string text;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    std::ifstream in(e.path());
+    text.append(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  EXPECT_NE(text.find("EXIT: Optimal Solution Found."), std::string::npos) << text.substr(0, 200);
+  std::filesystem::remove_all(dir);
 }
 
 TEST(Nlp, WarmMultipliersRestartAtTheSolution) {

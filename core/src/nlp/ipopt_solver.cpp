@@ -10,8 +10,10 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <mutex>
 #include <stdexcept>
+#include <string>
 
 #include "dense_kkt.hpp"
 #include "hetuav/blas_threads.hpp"
@@ -238,6 +240,21 @@ void inject_solver_faults(int period, SolveStatus status) {
   g_fault_period = period < 0 ? 0 : period;
 }
 
+// Debugging aid, off unless HETUAV_IPOPT_LOG_DIR names a directory: every Ipopt application
+// (one per thread, plus the MUMPS one) appends its solves' logs to ipopt-<n>.log there, at
+// HETUAV_IPOPT_LOG_LEVEL (Ipopt's print levels 0-12, default 5; 8 shows each factorisation's
+// inertia). Nothing is printed to the terminal either way.
+static void open_debug_log(Ipopt::IpoptApplication& app) {
+  const char* dir = std::getenv("HETUAV_IPOPT_LOG_DIR");
+  if (!dir || !*dir) return;
+  static std::atomic<int> count{0};
+  const char* level_text = std::getenv("HETUAV_IPOPT_LOG_LEVEL");
+  int level = level_text ? std::atoi(level_text) : 5;
+  level = std::clamp(level, 0, static_cast<int>(Ipopt::J_LAST_LEVEL) - 1);
+  const std::string path = std::string(dir) + "/ipopt-" + std::to_string(count++) + ".log";
+  app.OpenOutputFile(path, static_cast<Ipopt::EJournalLevel>(level));
+}
+
 SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
   options.validate();
   SolveResult result;
@@ -282,6 +299,7 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
       return result;
     }
     app = fresh;
+    open_debug_log(*app);
   }
   // Declared after the lock, so released before it: the shared application keeps a reference
   // to this adapter until its next solve (on another thread, under the mutex), and Ipopt's
