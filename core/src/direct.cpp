@@ -64,24 +64,24 @@ DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const
                                             std::max(0.0, ev.uavs[uk].min_gt_common_rate - tau0))
                                 : -1;
     const int tau = eves.empty() || !common_on[uk] ? -1 : nb.scalar(0.0, nlp::kInf, tau0);
-    for (int i : served) {  // c + tau <= log2 B_i - log2 N_i
-      if (c < 0) break;
-      QuadLogRow r;
-      r.linear.emplace_back(c, 1.0);
-      if (tau >= 0) r.linear.emplace_back(tau, 1.0);
-      add_log(r, T.gt_B(k, i), -1.0);
-      add_log(r, T.gt_N(k, i), +1.0);
-      r.hi = 0.0;
-      nb.row(std::move(r));
-    }
-    for (int e : eves) {  // log2 U_e - log2 Z_e <= tau
-      if (tau < 0) break;
-      QuadLogRow r;
-      add_log(r, T.eve_U(k, e), +1.0);
-      add_log(r, T.eve_Z(k, e), -1.0);
-      r.linear.emplace_back(tau, -1.0);
-      r.hi = 0.0;
-      nb.row(std::move(r));
+    if (c >= 0) {             // the common rows (tau >= 0 whenever Eves exist and c does)
+      for (int i : served) {  // c + tau <= log2 B_i - log2 N_i
+        QuadLogRow r;
+        r.linear.emplace_back(c, 1.0);
+        if (tau >= 0) r.linear.emplace_back(tau, 1.0);
+        add_log(r, T.gt_B(k, i), -1.0);
+        add_log(r, T.gt_N(k, i), +1.0);
+        r.hi = 0.0;
+        nb.row(std::move(r));
+      }
+      for (int e : eves) {  // log2 U_e - log2 Z_e <= tau
+        QuadLogRow r;
+        add_log(r, T.eve_U(k, e), +1.0);
+        add_log(r, T.eve_Z(k, e), -1.0);
+        r.linear.emplace_back(tau, -1.0);
+        r.hi = 0.0;
+        nb.row(std::move(r));
+      }
     }
     for (int j = 0; j < n; ++j) {
       const int i = served[static_cast<std::size_t>(j)];

@@ -326,11 +326,6 @@ NlpBuilder::NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector
     }
 }
 
-CMat NlpBuilder::stream_of(int b, const CMat& z) const {
-  const CMat& U = basis_[static_cast<std::size_t>(b)];
-  return U.size() == 0 ? z : CMat(U * z);
-}
-
 int NlpBuilder::scalar(double lo, double hi, double start) {
   scalars_.push_back({lo, hi, start});
   return static_cast<int>(scalars_.size()) - 1;

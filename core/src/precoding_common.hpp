@@ -133,8 +133,8 @@ class NlpBuilder {
   NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector<bool>>& variable,
              int columns, nlp::BlockForm form = nlp::BlockForm::kFactor,
              const Iterate* basis = nullptr);
-  /// The stream held by block b at its NLP value z: U_b z (z without a basis).
-  CMat stream_of(int b, const CMat& z) const;
+  /// Per block its basis U_b (the stream is U_b z at the block's NLP value z), or an empty
+  /// matrix (the identity: the stream is z).
   const std::vector<CMat>& bases() const { return basis_; }
   int block(int k, int s) const {
     return block_[static_cast<std::size_t>(k)][static_cast<std::size_t>(s)];

@@ -15,8 +15,9 @@
 // parametrised by its Cholesky factor: M^2 free reals instead of 2 M^2, and unique for W
 // positive definite. A full factor V has a rotation gauge (V and V Q give one W for every
 // unitary Q), i.e. singular directions of every Hessian, which Ipopt meets with inertia
-// corrections and short steps. With columns = 1 (rank-one vectors w, W = w w^H) the same form
-// holds w's first entry real >= 0: it removes the phase gauge (w and w e^{j theta} give one W).
+// corrections and short steps. With columns = 1 (rank-one vectors w, W = w w^H) the form holds
+// w's first entry real, of either sign (no bound for the iterates to stop at): it removes the
+// phase gauge (w and w e^{j theta} give one W).
 #pragma once
 
 #include <Eigen/Core>
@@ -32,7 +33,7 @@ using CMat = Eigen::MatrixXcd;
 enum class BlockForm {
   kFactor,    ///< full M x columns factors
   kCholesky,  ///< M x M lower-triangular factors with a real diagonal >= 0 (or M x 1: entry 0
-              ///< real >= 0)
+              ///< real)
 };
 
 struct QuadLogRow {
