@@ -95,8 +95,10 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.ipopt_warm_mu_init = v;
     else if (key == "ipopt_mu_init")
       o.ipopt_mu_init = v;
-    else if (key == "cholesky")  // 1: psd_form kCholesky (the default), 0: kFactor
-      o.psd_form = v != 0.0 ? hetuav::S2dcPsdForm::kCholesky : hetuav::S2dcPsdForm::kFactor;
+    else if (key == "psd_form")  // 0: kFactor, 1: kCholesky, 2: kAuto (the default)
+      o.psd_form = v == 0.0   ? hetuav::S2dcPsdForm::kFactor
+                   : v == 1.0 ? hetuav::S2dcPsdForm::kCholesky
+                              : hetuav::S2dcPsdForm::kAuto;
     else if (key == "extrapolate")
       o.extrapolate = v != 0.0;
     else if (key == "penalty_initial")
@@ -203,7 +205,7 @@ int main(int argc, char** argv) {
       "--s2dc", s2dc_overrides,
       "S2DC option overrides, KEY=VALUE,... (max_iterations, probe_iterations, finalists, "
       "threads, ipopt_max_iterations, ipopt_tolerance, ipopt_relative_tolerance, ipopt_mu_init, "
-      "ipopt_warm_duals, ipopt_warm_mu_init, cholesky, polish, polish_max_iterations, "
+      "ipopt_warm_duals, ipopt_warm_mu_init, psd_form, polish, polish_max_iterations, "
       "polish_warm_start, polish_mu_init, extrapolate, penalty_initial, penalty_growth, "
       "penalty_max, relaxed_phase, "
       "tolerance, cold_retry_iterations, polish_candidates, common_finalist, "

@@ -177,6 +177,18 @@ Surrogate build_surrogate(const StepInputs& in) {
   return sg;
 }
 
+nlp::BlockForm block_form(S2dcPsdForm f, int antennas) {
+  switch (f) {
+    case S2dcPsdForm::kFactor:
+      return nlp::BlockForm::kFactor;
+    case S2dcPsdForm::kCholesky:
+      return nlp::BlockForm::kCholesky;
+    case S2dcPsdForm::kAuto:
+      break;
+  }
+  return antennas == 2 ? nlp::BlockForm::kHermitian : nlp::BlockForm::kCholesky;
+}
+
 // ---------------------------------------------------------------------------------------------
 // One start: DC iterations until convergence, the iteration budget or the deadline.
 
@@ -293,8 +305,8 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
                        std::string name, int max_iterations, double mu0,
                        const Iterate* trial = nullptr, double revive = 0.0) {
   const auto t_start = Clock::now();
-  const bool cholesky = o.psd_form == S2dcPsdForm::kCholesky;
-  const nlp::BlockForm form = cholesky ? nlp::BlockForm::kCholesky : nlp::BlockForm::kFactor;
+  const nlp::BlockForm form = block_form(o.psd_form, np.antennas);
+  const bool cholesky = form != nlp::BlockForm::kFactor;
   // In the Cholesky form iterates are kept as canonical Cholesky factors, the solver's own
   // variables, so a step's move D = L^{l+1} - L^l (extrapolated below) is a move in one gauge.
   auto canonical = [&](Iterate& x) {
@@ -464,6 +476,8 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       for (std::size_t s = 0; s < sg.block[k].size(); ++s) {
         const int b = sg.block[k][s];
         if (b >= 0) next[k][s] = sg.nlp->block_value(res.x.data(), b);
+        // (the cone form's W as its Cholesky factor: the move below is one of factors)
+        if (b >= 0 && form == nlp::BlockForm::kHermitian) next[k][s] = cholesky_factor(next[k][s]);
       }
       project_power(next[k]);
     }

@@ -32,9 +32,10 @@ CMat random_hermitian(hetuav::Rng& rng, int M) {
   return A + A.adjoint();
 }
 
-QuadLogNlp make(hetuav::Rng& rng) {
-  const int M = 3, C = 2, B = 2, S = 3;
-  QuadLogNlp q(M, C, B, S);
+QuadLogNlp make(hetuav::Rng& rng, hetuav::nlp::BlockForm form = hetuav::nlp::BlockForm::kFactor) {
+  const bool hermitian = form == hetuav::nlp::BlockForm::kHermitian;
+  const int M = hermitian ? 2 : 3, C = hermitian ? 2 : 2, B = 2, S = 3;
+  QuadLogNlp q(M, C, B, S, form);
   QuadLogRow f;
   f.quad.emplace_back(0, random_hermitian(rng, M));
   f.linear.emplace_back(0, 0.7);
@@ -55,14 +56,12 @@ QuadLogNlp make(hetuav::Rng& rng) {
   return q;
 }
 
-TEST(QuadLogNlp, DerivativesMatchFiniteDifferences) {
-  hetuav::Rng rng(42);
-  QuadLogNlp q = make(rng);
+// Gradient, rows, Jacobian and the Lagrangian's Hessian at x against central differences (and
+// the rows against row_value, Eigen's products).
+void expect_exact_derivatives(QuadLogNlp& q, const std::vector<double>& x,
+                              const std::vector<double>& lambda) {
   const int n = q.n(), m = q.m();
-  std::vector<double> x(static_cast<std::size_t>(n));
-  for (auto& v : x) v = rng.normal();
-  for (int s = 0; s < 3; ++s) x[static_cast<std::size_t>(q.scalar_index(s))] = 0.5 + rng.uniform();
-  // Gradient of f.
+  ASSERT_EQ(static_cast<int>(lambda.size()), m);
   std::vector<double> grad(static_cast<std::size_t>(n));
   q.grad_f(x.data(), grad.data());
   for (int i = 0; i < n; ++i) {
@@ -72,14 +71,12 @@ TEST(QuadLogNlp, DerivativesMatchFiniteDifferences) {
     const double fd = (q.f(xp.data()) - q.f(xm.data())) / (2 * kStep);
     EXPECT_NEAR(grad[i], fd, kGradTol * std::max(1.0, std::abs(fd))) << "df/dx" << i;
   }
-  // The rows (evaluated from blocks unpacked once) against row_value (Eigen's products).
   std::vector<double> gx(static_cast<std::size_t>(m));
   q.g(x.data(), gx.data());
-  for (int r = 0; r < m; ++r) {
-    const double ref = q.row_value(q.rows()[static_cast<std::size_t>(r)], x.data());
-    EXPECT_NEAR(gx[static_cast<std::size_t>(r)], ref, 1e-12 * std::max(1.0, std::abs(ref)));
+  for (std::size_t r = 0; r < q.rows().size(); ++r) {
+    const double ref = q.row_value(q.rows()[r], x.data());
+    EXPECT_NEAR(gx[r], ref, 1e-12 * std::max(1.0, std::abs(ref)));
   }
-  // Jacobian.
   std::vector<int> jr, jc;
   q.jac_structure(jr, jc);
   std::vector<double> jv(jr.size());
@@ -99,9 +96,7 @@ TEST(QuadLogNlp, DerivativesMatchFiniteDifferences) {
       EXPECT_NEAR(J[r][i], fd, kGradTol * std::max(1.0, std::abs(fd))) << "dg" << r << "/dx" << i;
     }
   }
-  // Hessian of the Lagrangian against differences of the Lagrangian gradient.
   const double sigma = 0.8;
-  const std::vector<double> lambda{0.3, -1.1, 0.6};
   auto lag_grad = [&](const std::vector<double>& xx) {
     std::vector<double> g(static_cast<std::size_t>(n));
     q.grad_f(xx.data(), g.data());
@@ -134,6 +129,86 @@ TEST(QuadLogNlp, DerivativesMatchFiniteDifferences) {
   }
 }
 
+TEST(QuadLogNlp, DerivativesMatchFiniteDifferences) {
+  hetuav::Rng rng(42);
+  QuadLogNlp q = make(rng);
+  std::vector<double> x(static_cast<std::size_t>(q.n()));
+  for (auto& v : x) v = rng.normal();
+  for (int s = 0; s < 3; ++s) x[static_cast<std::size_t>(q.scalar_index(s))] = 0.5 + rng.uniform();
+  expect_exact_derivatives(q, x, {0.3, -1.1, 0.6});
+}
+
+// The Hermitian form: 4 reals per block (W_00, W_11, Re W_10, Im W_10), every row linear in
+// them, one cone row 2 det W / tr W per block after the rows; derivatives exact at points with
+// positive diagonals (also outside the PSD cone, where Ipopt's iterates may be).
+TEST(QuadLogNlp, HermitianFormDerivativesMatchFiniteDifferences) {
+  hetuav::Rng rng(43);
+  QuadLogNlp q = make(rng, hetuav::nlp::BlockForm::kHermitian);
+  ASSERT_EQ(q.n(), 2 * 4 + 3);
+  ASSERT_EQ(q.m(), 3 + 2);
+  for (int trial = 0; trial < 4; ++trial) {
+    std::vector<double> x(static_cast<std::size_t>(q.n()));
+    for (auto& v : x) v = rng.normal();
+    for (int b = 0; b < 2; ++b)
+      for (int d = 0; d < 2; ++d) x[static_cast<std::size_t>(4 * b + d)] = 0.3 + rng.uniform();
+    for (int s = 0; s < 3; ++s)
+      x[static_cast<std::size_t>(q.scalar_index(s))] = 0.5 + rng.uniform();
+    expect_exact_derivatives(q, x, {0.3, -1.1, 0.6, -0.7, 0.4});
+  }
+}
+
+// The cone row: 2 det W / tr W (>= 0 exactly on PSD W), concave wherever tr W > 0 (its Hessian
+// negative semidefinite: a convex constraint for Ipopt), and block_value a factor of W's PSD
+// part (V V^H = W for PSD W).
+TEST(QuadLogNlp, HermitianConeRowIsConcaveAndExactOnThePsdCone) {
+  hetuav::Rng rng(44);
+  QuadLogNlp q(2, 2, 1, 0, hetuav::nlp::BlockForm::kHermitian);
+  QuadLogRow f;
+  f.quad.emplace_back(0, CMat::Identity(2, 2));
+  q.set_objective(f);
+  q.finalize();
+  ASSERT_EQ(q.m(), 1);
+  std::vector<double> lo(4), hi(4), glo(1), ghi(1);
+  q.bounds(lo.data(), hi.data(), glo.data(), ghi.data());
+  EXPECT_EQ(lo[0], 0.0);
+  EXPECT_EQ(lo[1], 0.0);
+  EXPECT_EQ(glo[0], 0.0);
+  std::vector<int> hr, hc;
+  q.hess_structure(hr, hc);
+  int psd = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    CMat W(2, 2);
+    const double a = 2.0 * rng.uniform() + 1e-3, d = 2.0 * rng.uniform() + 1e-3;
+    const std::complex<double> off(rng.normal(), rng.normal());
+    W << a, std::conj(off), off, d;
+    const std::vector<double> x{a, d, off.real(), off.imag()};
+    double g = 0.0;
+    q.g(x.data(), &g);
+    const double det = a * d - std::norm(off);
+    EXPECT_NEAR(g, 2.0 * det / (a + d), 1e-12 * std::max(1.0, std::abs(g)));
+    const double lmin = Eigen::SelfAdjointEigenSolver<CMat>(W).eigenvalues()[0];
+    EXPECT_EQ(g >= 0.0, lmin >= 0.0) << "lambda_min " << lmin << ", row " << g;
+    if (lmin >= 0.0) {
+      ++psd;
+      const CMat V = q.block_value(x.data(), 0);
+      EXPECT_LT((V * V.adjoint() - W).norm(), 1e-12 * W.norm());
+    }
+    const double lambda = 1.0;
+    std::vector<double> hv(hr.size());
+    q.hess_values(x.data(), 0.0, &lambda, hv.data());
+    Eigen::Matrix4d H = Eigen::Matrix4d::Zero();
+    for (std::size_t e = 0; e < hr.size(); ++e) {
+      H(hr[e], hc[e]) += hv[e];
+      if (hr[e] != hc[e]) H(hc[e], hr[e]) += hv[e];
+    }
+    const double top = Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d>(H).eigenvalues()[3];
+    EXPECT_LE(top, 1e-9 * H.norm()) << "the cone row's Hessian must be negative semidefinite";
+  }
+  EXPECT_GT(psd, 20);
+  EXPECT_LT(psd, 180);
+  EXPECT_THROW(QuadLogNlp(3, 3, 1, 0, hetuav::nlp::BlockForm::kHermitian), std::invalid_argument);
+}
+
 // min tr(G W) over PSD W with tr W = 1 is lambda_min(G) (closed form), at W = u u^H.
 constexpr double kEigTol = 1e-6;
 
@@ -160,11 +235,12 @@ EigProblem min_eigen_problem(hetuav::Rng& rng, int M, hetuav::nlp::BlockForm for
   return p;
 }
 
-TEST(QuadLogNlp, CholeskyAndFullFactorsReachTheMinimumEigenvalue) {
+TEST(QuadLogNlp, EveryBlockFormReachesTheMinimumEigenvalue) {
   using hetuav::nlp::BlockForm;
   hetuav::Rng rng(7);
   for (int M = 1; M <= 4; ++M)
-    for (BlockForm form : {BlockForm::kFactor, BlockForm::kCholesky}) {
+    for (BlockForm form : {BlockForm::kFactor, BlockForm::kCholesky, BlockForm::kHermitian}) {
+      if (form == BlockForm::kHermitian && M != 2) continue;  // the cone form is M = 2 only
       EigProblem p = min_eigen_problem(rng, M, form);
       hetuav::nlp::SolverOptions so;
       so.warm_start = false;

@@ -480,12 +480,16 @@ TEST(S2dc, ConstantLogArgumentsLeaveEveryStepSolvable) {
 // earlier design (revival inside the starts themselves) displaced the winner from the finalists
 // and lost up to 58 %.
 TEST(S2dc, RevivedCommonStreamLeavesTheFlatRegion) {
-  hetuav::S2dcOptions on;
+  // The instances' DC paths are those of the Cholesky form (the cone form's steps end
+  // elsewhere: on 58 no start sits in the flat region there).
+  hetuav::S2dcOptions off;
+  off.psd_form = hetuav::S2dcPsdForm::kCholesky;
+  hetuav::S2dcOptions on = off;
   on.revive_common_fraction = 0.05;
   for (const auto& [t, gain] : std::vector<std::pair<int, double>>{
            {58, 1.5}, {52, 1.0}, {4, 1.0}, {5, 1.0}, {8, 1.0}, {79, 1.0}}) {
     const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + t);
-    const double f_off = hetuav::S2dcPrecoder().precode(p, nullptr).evaluation.objective;
+    const double f_off = hetuav::S2dcPrecoder(off).precode(p, nullptr).evaluation.objective;
     hetuav::S2dcDiagnostics d;
     const auto r = hetuav::S2dcPrecoder(on).precode(p, nullptr, &d);
     if (gain > 1.0)

@@ -2,7 +2,16 @@
 // exact rank-one penalty), solving all UAVs jointly; each convex step is solved by Ipopt.
 //
 // Formulation (noise-normalised: h' = h sqrt(Pmax_k) / sigma, W' = W / Pmax_k, tr-budget 1):
-// - PSD constraint: every stream matrix is given to Ipopt as its Cholesky factor W = L L^H, L
+// - PSD constraint, M = 2 (psd_form kAuto, the default): every stream matrix is given to Ipopt
+//   as W itself (W_00, W_11 >= 0, Re W_10, Im W_10), so every rate term tr(h h^H W) is linear
+//   and the convex step stays convex; W >= 0 is its second-order cone t >= |u| (t = tr W / 2,
+//   u = ((W_00 - W_11) / 2, W_10)), one row 2 det W / tr W = t - |u|^2 / t >= 0 per matrix: a
+//   concave function (quadratic-over-linear subtracted), so the row is a convex constraint.
+//   In the Cholesky form below every lower bound X(W) >= y is a concave constraint in L (X is a
+//   convex quadratic there), which Ipopt meets with Hessian shifts and short steps; on the
+//   expert-motion table the cone form is 10-40 % faster at N_K = 2, 4, 10 (docs/bench-precode.md).
+// - PSD constraint, other M (and psd_form kCholesky): every stream matrix is given to Ipopt
+//   as its Cholesky factor W = L L^H, L
 //   complex M x M lower triangular with a real diagonal >= 0 (M^2 real variables; the entries
 //   above the diagonal and the diagonal's imaginary parts are fixed at 0), so W is PSD by
 //   construction and any rank is reachable, for any M. The convex step in W becomes a smooth
@@ -47,8 +56,9 @@
 namespace hetuav {
 
 /// How a convex step's PSD matrices reach Ipopt: W = V V^H with V a full M x M factor
-/// (kFactor), or W = L L^H with L lower triangular with a real diagonal >= 0 (kCholesky).
-enum class S2dcPsdForm { kFactor, kCholesky };
+/// (kFactor), or W = L L^H with L lower triangular with a real diagonal >= 0 (kCholesky), or
+/// (kAuto) with M = 2 W itself with its cone row (convex steps stay convex), else kCholesky.
+enum class S2dcPsdForm { kFactor, kCholesky, kAuto };
 
 struct S2dcOptions {
   int max_iterations = 30;       ///< DC iterations per start
@@ -97,7 +107,7 @@ struct S2dcOptions {
   bool polish_warm_start = true;
   double polish_mu_init = 1e-4;
   /// How each convex step's PSD matrices are given to Ipopt (see the header comment).
-  S2dcPsdForm psd_form = S2dcPsdForm::kCholesky;
+  S2dcPsdForm psd_form = S2dcPsdForm::kAuto;
   bool use_slnr_start = true;
   bool use_mrt_starts = true;
   int ipopt_max_iterations = 60;  ///< per convex step (a step that needs more is discarded)

@@ -1,5 +1,6 @@
 #include "quad_log_nlp.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -43,12 +44,14 @@ std::vector<int> scalar_vars(const QuadLogRow& r) {
 }  // namespace
 
 QuadLogNlp::QuadLogNlp(int antennas, int columns, int blocks, int scalars, BlockForm form)
-    : M_(antennas), C_(columns), blocks_(blocks), scalars_(scalars) {
+    : M_(antennas), C_(columns), blocks_(blocks), scalars_(scalars), form_(form) {
   if (M_ < 1 || C_ < 1 || blocks_ < 0 || scalars_ < 0)
     throw std::invalid_argument("QuadLogNlp: bad sizes");
   if (form == BlockForm::kCholesky && C_ != M_ && C_ != 1)
     throw std::invalid_argument("QuadLogNlp: the Cholesky form needs columns = M or 1");
-  block_size_ = 2 * M_ * C_;
+  if (form == BlockForm::kHermitian && (M_ != 2 || C_ != 2))
+    throw std::invalid_argument("QuadLogNlp: the Hermitian form needs M = columns = 2");
+  block_size_ = form == BlockForm::kHermitian ? M_ * M_ : 2 * M_ * C_;
   n_ = blocks_ * block_size_ + scalars_;
   x_lo_.assign(static_cast<std::size_t>(n_), -kInf);
   x_hi_.assign(static_cast<std::size_t>(n_), kInf);
@@ -64,6 +67,58 @@ QuadLogNlp::QuadLogNlp(int antennas, int columns, int blocks, int scalars, Block
           x_lo_[re] = C_ == 1 ? -kInf : 0.0;
           x_lo_[im] = x_hi_[im] = 0.0;
         }
+  if (form == BlockForm::kHermitian) {
+    cone_rows_ = blocks_;
+    for (int b = 0; b < blocks_; ++b)
+      for (int m = 0; m < M_; ++m) x_lo_[static_cast<std::size_t>(block_offset(b) + m)] = 0.0;
+  }
+}
+
+void QuadLogNlp::hermitian_coefs(const CMat& G, double* coef) {
+  // tr(G W) = G_00 W_00 + G_11 W_11 + 2 Re(conj(G_10) W_10) (G, W Hermitian).
+  coef[0] = G(0, 0).real();
+  coef[1] = G(1, 1).real();
+  coef[2] = 2.0 * G(1, 0).real();
+  coef[3] = 2.0 * G(1, 0).imag();
+}
+
+double QuadLogNlp::linear_quad(const QuadLogRow& row, const double* x) const {
+  double v = 0.0;
+  double c[4];
+  for (const auto& [b, G] : row.quad) {
+    hermitian_coefs(G, c);
+    const double* w = x + block_offset(b);
+    v += c[0] * w[0] + c[1] * w[1] + c[2] * w[2] + c[3] * w[3];
+  }
+  return v;
+}
+
+// w = (W_00, W_11, Re W_10, Im W_10); s = tr W > 0, d = det W: psd = 2 d / s.
+double QuadLogNlp::cone_value(const double* w) {
+  const double s = w[0] + w[1];
+  return 2.0 * (w[0] * w[1] - w[2] * w[2] - w[3] * w[3]) / s;
+}
+
+void QuadLogNlp::cone_gradient(const double* w, double* grad) {
+  const double s = w[0] + w[1], r = w[2] * w[2] + w[3] * w[3];
+  grad[0] = 2.0 * (w[1] * w[1] + r) / (s * s);
+  grad[1] = 2.0 * (w[0] * w[0] + r) / (s * s);
+  grad[2] = -4.0 * w[2] / s;
+  grad[3] = -4.0 * w[3] / s;
+}
+
+void QuadLogNlp::cone_hessian(const double* w, double scale, double* lower) {
+  // Row-wise lower triangle of the 4 x 4 Hessian (00, 10, 11, 20, 21, 22, 30, 31, 32, 33).
+  const double s = w[0] + w[1], r = w[2] * w[2] + w[3] * w[3];
+  const double s2 = s * s, s3 = s2 * s, d = w[0] * w[1] - r;
+  lower[0] = scale * -4.0 * (w[1] * w[1] + r) / s3;
+  lower[1] = scale * 4.0 * d / s3;
+  lower[2] = scale * -4.0 * (w[0] * w[0] + r) / s3;
+  lower[3] = lower[4] = scale * 4.0 * w[2] / s2;
+  lower[5] = scale * -4.0 / s;
+  lower[6] = lower[7] = scale * 4.0 * w[3] / s2;
+  lower[8] = 0.0;
+  lower[9] = scale * -4.0 / s;
 }
 
 void QuadLogNlp::set_scalar_bounds(int v, double lo, double hi) {
@@ -98,14 +153,24 @@ void QuadLogNlp::finalize() {
       jac_cols_.push_back(scalar_index(v));
     }
   }
+  for (int b = 0; b < cone_rows_; ++b) {  // cone rows: the block's entries
+    row_jac_begin_.push_back(static_cast<int>(jac_rows_.size()));
+    for (int j = 0; j < block_size_; ++j) {
+      jac_rows_.push_back(static_cast<int>(rows_.size()) + b);
+      jac_cols_.push_back(block_offset(b) + j);
+    }
+  }
   row_jac_begin_.push_back(static_cast<int>(jac_rows_.size()));
-  // Hessian: every block's column blocks, then the diagonal of every scalar inside a log.
+  // Hessian: every block's column blocks (kHermitian: the block's lower triangle, nonzero in
+  // its cone row only), then the diagonal of every scalar inside a log.
   hess_rows_.clear();
   hess_cols_.clear();
+  const int columns = form_ == BlockForm::kHermitian ? 1 : C_;
+  const int width = form_ == BlockForm::kHermitian ? block_size_ : 2 * M_;
   for (int b = 0; b < blocks_; ++b)
-    for (int c = 0; c < C_; ++c) {
-      const int base = block_offset(b) + c * 2 * M_;
-      for (int i = 0; i < 2 * M_; ++i)
+    for (int c = 0; c < columns; ++c) {
+      const int base = block_offset(b) + c * width;
+      for (int i = 0; i < width; ++i)
         for (int j = 0; j <= i; ++j) {
           hess_rows_.push_back(base + i);
           hess_cols_.push_back(base + j);
@@ -132,6 +197,15 @@ void QuadLogNlp::set_start(const std::vector<CMat>& blocks, const std::vector<do
     throw std::invalid_argument("QuadLogNlp::set_start: wrong sizes");
   for (int b = 0; b < blocks_; ++b) {
     const CMat& V = blocks[static_cast<std::size_t>(b)];
+    if (form_ == BlockForm::kHermitian) {
+      const CMat W = V * V.adjoint();
+      double* w = x0_.data() + block_offset(b);
+      w[0] = W(0, 0).real();
+      w[1] = W(1, 1).real();
+      w[2] = W(1, 0).real();
+      w[3] = W(1, 0).imag();
+      continue;
+    }
     for (int c = 0; c < C_; ++c)
       for (int m = 0; m < M_; ++m) {
         const std::size_t at = static_cast<std::size_t>(block_offset(b) + c * 2 * M_ + m);
@@ -144,6 +218,14 @@ void QuadLogNlp::set_start(const std::vector<CMat>& blocks, const std::vector<do
 }
 
 CMat QuadLogNlp::block_value(const double* x, int b) const {
+  if (form_ == BlockForm::kHermitian) {  // a factor of W's PSD part: U sqrt(max(Lambda, 0))
+    const double* w = x + block_offset(b);
+    CMat W(2, 2);
+    W << w[0], std::complex<double>(w[2], -w[3]), std::complex<double>(w[2], w[3]), w[1];
+    const Eigen::SelfAdjointEigenSolver<CMat> es(W);
+    const Eigen::VectorXd l = es.eigenvalues().cwiseMax(0.0).cwiseSqrt();
+    return es.eigenvectors() * l.asDiagonal();
+  }
   CMat V(M_, C_);
   for (int c = 0; c < C_; ++c)
     for (int m = 0; m < M_; ++m) {
@@ -154,6 +236,7 @@ CMat QuadLogNlp::block_value(const double* x, int b) const {
 }
 
 double QuadLogNlp::row_value(const QuadLogRow& row, const double* x) const {
+  if (form_ == BlockForm::kHermitian) return cached_row_value(row, x);
   double v = row.constant;
   for (const auto& [b, G] : row.quad) {
     const CMat V = block_value(x, b);
@@ -202,7 +285,11 @@ void QuadLogNlp::cached_gv(const CMat& G, int b, std::complex<double>* out) cons
 
 double QuadLogNlp::cached_row_value(const QuadLogRow& row, const double* x) const {
   double v = row.constant;
-  for (const auto& [b, G] : row.quad) v += cached_quad(G, b);
+  if (form_ == BlockForm::kHermitian) {
+    v += linear_quad(row, x);
+  } else {
+    for (const auto& [b, G] : row.quad) v += cached_quad(G, b);
+  }
   for (auto [i, a] : row.linear) v += a * x[scalar_index(i)];
   for (auto [i, c] : row.logs) v += c * std::log2(x[scalar_index(i)]);
   return v;
@@ -215,13 +302,25 @@ void QuadLogNlp::bounds(double* x_lo, double* x_hi, double* g_lo, double* g_hi) 
     g_lo[r] = rows_[r].lo;
     g_hi[r] = rows_[r].hi;
   }
+  for (int b = 0; b < cone_rows_; ++b) {  // psd(W_b) >= 0
+    g_lo[rows_.size() + static_cast<std::size_t>(b)] = 0.0;
+    g_hi[rows_.size() + static_cast<std::size_t>(b)] = kInf;
+  }
 }
 
 void QuadLogNlp::start(double* x0) const { std::copy(x0_.begin(), x0_.end(), x0); }
 
 void QuadLogNlp::row_gradient_dense(const QuadLogRow& row, const double* x, double* out) const {
   std::fill(out, out + n_, 0.0);
+  if (form_ == BlockForm::kHermitian) {
+    for (const auto& [b, G] : row.quad) {
+      double c[4];
+      hermitian_coefs(G, c);
+      for (int j = 0; j < 4; ++j) out[block_offset(b) + j] += c[j];
+    }
+  }
   for (const auto& [b, G] : row.quad) {
+    if (form_ == BlockForm::kHermitian) break;
     const CMat GV = 2.0 * (G * block_value(x, b));
     for (int c = 0; c < C_; ++c)
       for (int m = 0; m < M_; ++m) {
@@ -237,8 +336,10 @@ void QuadLogNlp::row_gradient_dense(const QuadLogRow& row, const double* x, doub
 void QuadLogNlp::grad_f(const double* x, double* grad) { row_gradient_dense(objective_, x, grad); }
 
 void QuadLogNlp::g(const double* x, double* g) {
-  load_blocks(x);
+  if (form_ != BlockForm::kHermitian) load_blocks(x);
   for (std::size_t r = 0; r < rows_.size(); ++r) g[r] = cached_row_value(rows_[r], x);
+  for (int b = 0; b < cone_rows_; ++b)
+    g[rows_.size() + static_cast<std::size_t>(b)] = cone_value(x + block_offset(b));
 }
 
 void QuadLogNlp::jac_structure(std::vector<int>& rows, std::vector<int>& cols) const {
@@ -248,12 +349,18 @@ void QuadLogNlp::jac_structure(std::vector<int>& rows, std::vector<int>& cols) c
 }
 
 void QuadLogNlp::jac_values(const double* x, double* values) {
-  load_blocks(x);
+  const bool hermitian = form_ == BlockForm::kHermitian;
+  if (!hermitian) load_blocks(x);
   std::vector<std::complex<double>> gv(static_cast<std::size_t>(M_) * C_);
   for (std::size_t r = 0; r < rows_.size(); ++r) {
     const QuadLogRow& row = rows_[r];
     int at = row_jac_begin_[r];
     for (const auto& [b, G] : row.quad) {
+      if (hermitian) {
+        hermitian_coefs(G, values + at);
+        at += block_size_;
+        continue;
+      }
       cached_gv(G, b, gv.data());
       for (int c = 0; c < C_; ++c) {
         for (int m = 0; m < M_; ++m)
@@ -273,6 +380,8 @@ void QuadLogNlp::jac_values(const double* x, double* values) {
       values[at++] = d;
     }
   }
+  for (int b = 0; b < cone_rows_; ++b)
+    cone_gradient(x + block_offset(b), values + row_jac_begin_[rows_.size() + b]);
 }
 
 void QuadLogNlp::hess_structure(std::vector<int>& rows, std::vector<int>& cols) const {
@@ -282,15 +391,19 @@ void QuadLogNlp::hess_structure(std::vector<int>& rows, std::vector<int>& cols) 
 }
 
 void QuadLogNlp::hess_values(const double* x, double sigma, const double* lambda, double* values) {
+  if (form_ == BlockForm::kHermitian) {  // every row is linear in W but its cone row
+    for (int b = 0; b < blocks_; ++b)
+      cone_hessian(x + block_offset(b), lambda[rows_.size() + static_cast<std::size_t>(b)],
+                   values + b * 10);
+    log_hessian(x, sigma, lambda, values);
+    return;
+  }
   std::vector<CMat> H(static_cast<std::size_t>(blocks_), CMat::Zero(M_, M_));
-  std::vector<double> logc(static_cast<std::size_t>(scalars_), 0.0);
   for (const auto& [b, G] : objective_.quad) H[static_cast<std::size_t>(b)] += sigma * G;
-  for (auto [v, c] : objective_.logs) logc[static_cast<std::size_t>(v)] += sigma * c;
   for (std::size_t r = 0; r < rows_.size(); ++r) {
     const double l = lambda[r];
     if (l == 0.0) continue;
     for (const auto& [b, G] : rows_[r].quad) H[static_cast<std::size_t>(b)] += l * G;
-    for (auto [v, c] : rows_[r].logs) logc[static_cast<std::size_t>(v)] += l * c;
   }
   int at = 0;
   for (int b = 0; b < blocks_; ++b) {
@@ -309,6 +422,15 @@ void QuadLogNlp::hess_values(const double* x, double sigma, const double* lambda
           values[at++] = v;
         }
   }
+  log_hessian(x, sigma, lambda, values);
+}
+
+void QuadLogNlp::log_hessian(const double* x, double sigma, const double* lambda,
+                             double* values) const {
+  std::vector<double> logc(static_cast<std::size_t>(scalars_), 0.0);
+  for (auto [v, c] : objective_.logs) logc[static_cast<std::size_t>(v)] += sigma * c;
+  for (std::size_t r = 0; r < rows_.size(); ++r)
+    for (auto [v, c] : rows_[r].logs) logc[static_cast<std::size_t>(v)] += lambda[r] * c;
   for (int v : log_vars_) {
     const double y = x[scalar_index(v)];
     values[log_hess_pos_[static_cast<std::size_t>(v)]] =

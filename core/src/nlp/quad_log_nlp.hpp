@@ -18,6 +18,16 @@
 // corrections and short steps. With columns = 1 (rank-one vectors w, W = w w^H) the form holds
 // w's first entry real, of either sign (no bound for the iterates to stop at): it removes the
 // phase gauge (w and w e^{j theta} give one W).
+//
+// Hermitian form (BlockForm::kHermitian, M = 2, columns = M): every block is the matrix W
+// itself, 4 reals (W_00, W_11 >= 0, Re W_10, Im W_10), so every tr(G W) is linear and a
+// convex problem in W stays convex for Ipopt. W >= 0 is one extra row per block,
+//   psd(W) = 2 det(W) / tr(W) = t - |u|^2 / t >= 0,  t = tr(W) / 2, u = ((W_00 - W_11) / 2, W_10),
+// i.e. W's second-order cone (t >= |u|), written as t minus a quadratic-over-linear: concave for
+// t > 0 (Ipopt keeps the diagonal strictly inside its bounds), so its Lagrangian term is convex
+// and a step needs no inertia correction. The factor forms make every lower bound X(W) >= y a
+// concave constraint in the factor (X is a convex quadratic there): nonconvex steps that Ipopt
+// meets with large Hessian shifts and short steps. block_value returns a factor of W's PSD part.
 #pragma once
 
 #include <Eigen/Core>
@@ -31,9 +41,10 @@ namespace hetuav::nlp {
 using CMat = Eigen::MatrixXcd;
 
 enum class BlockForm {
-  kFactor,    ///< full M x columns factors
-  kCholesky,  ///< M x M lower-triangular factors with a real diagonal >= 0 (or M x 1: entry 0
-              ///< real)
+  kFactor,     ///< full M x columns factors
+  kCholesky,   ///< M x M lower-triangular factors with a real diagonal >= 0 (or M x 1: entry 0
+               ///< real)
+  kHermitian,  ///< M = 2: W itself (4 reals) with the concave cone row psd(W) >= 0
 };
 
 struct QuadLogRow {
@@ -51,6 +62,7 @@ class QuadLogNlp final : public SmoothNlp {
              BlockForm form = BlockForm::kFactor);
 
   int block_offset(int b) const { return b * block_size_; }
+  BlockForm form() const { return form_; }
   int scalar_index(int v) const { return blocks_ * block_size_ + v; }
   void set_scalar_bounds(int v, double lo, double hi);
   void set_objective(QuadLogRow row) { objective_ = std::move(row); }
@@ -65,7 +77,8 @@ class QuadLogNlp final : public SmoothNlp {
   const std::vector<QuadLogRow>& rows() const { return rows_; }
 
   int n() const override { return n_; }
-  int m() const override { return static_cast<int>(rows_.size()); }
+  /// The rows added, then (kHermitian) one cone row per block.
+  int m() const override { return static_cast<int>(rows_.size()) + cone_rows_; }
   void bounds(double* x_lo, double* x_hi, double* g_lo, double* g_hi) const override;
   void start(double* x0) const override;
   double f(const double* x) override { return row_value(objective_, x); }
@@ -82,12 +95,23 @@ class QuadLogNlp final : public SmoothNlp {
   // ([block][column][antenna]), then every row reads them.
   void load_blocks(const double* x);
   double cached_row_value(const QuadLogRow& row, const double* x) const;
+  // kHermitian: tr(G W) = sum coef * x over the block's 4 reals; the cone row's value,
+  // gradient and (lower triangle of the) Hessian.
+  static void hermitian_coefs(const CMat& G, double* coef);
+  double linear_quad(const QuadLogRow& row, const double* x) const;
+  static double cone_value(const double* w);
+  static void cone_gradient(const double* w, double* grad);
+  static void cone_hessian(const double* w, double scale, double* lower);
+  // The diagonal Hessian entries of the scalars inside logs (objective and rows).
+  void log_hessian(const double* x, double sigma, const double* lambda, double* values) const;
   double cached_quad(const CMat& G, int b) const;                         // tr(V_b^H G V_b)
   void cached_gv(const CMat& G, int b, std::complex<double>* out) const;  // G V_b, M x C
 
   std::vector<std::complex<double>> blocks_v_;
 
   int M_, C_, blocks_, scalars_, block_size_, n_;
+  BlockForm form_;
+  int cone_rows_ = 0;
   std::vector<double> x_lo_, x_hi_, x0_;
   QuadLogRow objective_;
   std::vector<QuadLogRow> rows_;
