@@ -301,7 +301,7 @@ Affine RsmaTerms::eve_U(int k, int e) const {
 }
 
 NlpBuilder::NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector<bool>>& variable,
-                       int columns, nlp::BlockForm form, const Iterate* basis)
+                       int columns, nlp::BlockForm form, const Iterate* basis, bool totals)
     : np_(np), columns_(columns), form_(form) {
   if (basis && (columns != 1 || form != nlp::BlockForm::kCholesky))
     throw std::logic_error("NlpBuilder: a basis needs rank-one blocks in the Cholesky form");
@@ -324,6 +324,11 @@ NlpBuilder::NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector
       }
       basis_.push_back(std::move(U));
     }
+  total_.assign(variable.size(), -1);
+  if (form == nlp::BlockForm::kHermitian && totals)
+    for (std::size_t k = 0; k < variable.size(); ++k)
+      if (std::count(variable[k].begin(), variable[k].end(), true) >= 2)
+        total_[k] = blocks_ + totals_++;
 }
 
 int NlpBuilder::scalar(double lo, double hi, double start) {
@@ -332,9 +337,37 @@ int NlpBuilder::scalar(double lo, double hi, double start) {
 }
 
 void NlpBuilder::add_affine(nlp::QuadLogRow& row, const Affine& a, double scale) const {
+  // UAVs whose streams enter through T_k: more than half of their variable streams (at least
+  // two) appear, all through one channel with one coefficient.
+  std::vector<bool> through_total(total_.size(), false);
+  for (std::size_t k = 0; k < total_.size(); ++k) {
+    if (total_[k] < 0) continue;
+    int count = 0, variables = 0;
+    bool uniform = true;
+    const Affine::Term* first = nullptr;
+    for (const auto& t : a.terms) {
+      if (t.k != static_cast<int>(k) || block(t.k, t.s) < 0) continue;
+      if (!first) first = &t;
+      uniform = uniform && t.h == first->h && t.coef == first->coef;
+      ++count;
+    }
+    for (int b : block_[k]) variables += b >= 0;
+    if (!uniform || count < 2 || 2 * count <= variables) continue;
+    through_total[k] = true;
+    const CMat G = (scale * first->coef) * (*first->h * first->h->adjoint());
+    row.quad.emplace_back(total_[k], G);
+    for (std::size_t s = 0; s < block_[k].size(); ++s) {  // minus the streams it lacks
+      const int b = block_[k][s];
+      if (b < 0) continue;
+      const bool present = std::any_of(a.terms.begin(), a.terms.end(), [&](const Affine::Term& t) {
+        return t.k == static_cast<int>(k) && t.s == static_cast<int>(s);
+      });
+      if (!present) row.quad.emplace_back(b, -G);
+    }
+  }
   for (const auto& t : a.terms) {
     const int b = block(t.k, t.s);
-    if (b < 0) continue;
+    if (b < 0 || through_total[static_cast<std::size_t>(t.k)]) continue;
     const CMat& U = basis_[static_cast<std::size_t>(b)];
     if (U.size() == 0) {
       row.quad.emplace_back(b, (scale * t.coef) * (*t.h * t.h->adjoint()));
@@ -373,21 +406,43 @@ std::unique_ptr<nlp::QuadLogNlp> NlpBuilder::build(nlp::QuadLogRow objective,
                                                    const Iterate& start) {
   const int M = np_.antennas;
   for (std::size_t k = 0; k < block_.size(); ++k) {
-    nlp::QuadLogRow r;
-    for (int b : block_[k])
-      if (b >= 0) r.quad.emplace_back(b, CMat::Identity(M, M));
+    nlp::QuadLogRow r;  // power: tr T_k or the sum of the streams' traces <= 1
+    if (total_[k] >= 0) {
+      r.quad.emplace_back(total_[k], CMat::Identity(M, M));
+    } else {
+      for (int b : block_[k])
+        if (b >= 0) r.quad.emplace_back(b, CMat::Identity(M, M));
+    }
     if (r.quad.empty()) continue;
     r.hi = 1.0;
     rows_.push_back(std::move(r));
+    if (total_[k] < 0) continue;
+    // T_k - sum_s W_ks = 0, entry by entry: tr(G W) picks W_00, W_11, Re W_10, Im W_10.
+    const std::complex<double> half(0.5, 0.0), ihalf(0.0, 0.5);
+    for (int e = 0; e < 4; ++e) {
+      CMat G = CMat::Zero(2, 2);
+      if (e < 2) {
+        G(e, e) = 1.0;
+      } else {
+        G(1, 0) = e == 2 ? half : ihalf;
+        G(0, 1) = std::conj(G(1, 0));
+      }
+      nlp::QuadLogRow t;
+      t.quad.emplace_back(total_[k], G);
+      for (int b : block_[k])
+        if (b >= 0) t.quad.emplace_back(b, -G);
+      t.lo = t.hi = 0.0;
+      rows_.push_back(std::move(t));
+    }
   }
-  auto q = std::make_unique<nlp::QuadLogNlp>(M, columns_, blocks_,
-                                             static_cast<int>(scalars_.size()), form_);
+  auto q = std::make_unique<nlp::QuadLogNlp>(M, columns_, blocks_ + totals_,
+                                             static_cast<int>(scalars_.size()), form_, totals_);
   for (std::size_t v = 0; v < scalars_.size(); ++v)
     q->set_scalar_bounds(static_cast<int>(v), scalars_[v].lo, scalars_[v].hi);
   q->set_objective(std::move(objective));
   for (auto& r : rows_) q->add_row(std::move(r));
   q->finalize();
-  std::vector<CMat> blocks(static_cast<std::size_t>(blocks_));
+  std::vector<CMat> blocks(static_cast<std::size_t>(blocks_ + totals_));
   for (std::size_t k = 0; k < block_.size(); ++k)
     for (std::size_t s = 0; s < block_[k].size(); ++s)
       if (block_[k][s] >= 0) {
@@ -405,6 +460,18 @@ std::unique_ptr<nlp::QuadLogNlp> NlpBuilder::build(nlp::QuadLogRow objective,
           B = cholesky_factor(V);
         }
       }
+  for (std::size_t k = 0; k < block_.size(); ++k) {
+    if (total_[k] < 0) continue;
+    // A factor of T_k = sum_s V V^H: the streams' factors side by side.
+    CMat& T = blocks[static_cast<std::size_t>(total_[k])];
+    T.resize(M, 0);
+    for (std::size_t s = 0; s < block_[k].size(); ++s) {
+      if (block_[k][s] < 0) continue;
+      const CMat& V = start[k][s];
+      T.conservativeResize(M, T.cols() + V.cols());
+      T.rightCols(V.cols()) = V;
+    }
+  }
   std::vector<double> x0;
   for (const auto& sc : scalars_) x0.push_back(sc.start);
   q->set_start(blocks, x0);

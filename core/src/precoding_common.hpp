@@ -130,9 +130,16 @@ class NlpBuilder {
   /// W = w w^H, a singular direction of every Hessian) on the slice through the start that is
   /// orthogonal to the phase orbit, Im(w_start^H w) = 0; holding w_0 itself real instead is
   /// badly conditioned wherever w_0 is small (the slice is then nearly along the orbit).
+  /// kHermitian with `totals`: every UAV with two or more variable streams also gets its total
+  /// covariance T_k = sum_s W_ks as a free block (4 linear equality rows tie it to the streams),
+  /// and a row in which most of a UAV's streams enter through one channel with one coefficient (the
+  /// interference it causes, an Eve's received power) holds T_k instead of those streams (minus
+  /// the few it lacks). Every GT's and Eve's row otherwise holds every stream of every UAV that
+  /// covers it, so the KKT system's Schur complement on the streams is dense; with the totals it
+  /// couples each UAV's own streams and the totals only.
   NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector<bool>>& variable,
              int columns, nlp::BlockForm form = nlp::BlockForm::kFactor,
-             const Iterate* basis = nullptr);
+             const Iterate* basis = nullptr, bool totals = true);
   /// Per block its basis U_b (the stream is U_b z at the block's NLP value z), or an empty
   /// matrix (the identity: the stream is z).
   const std::vector<CMat>& bases() const { return basis_; }
@@ -140,6 +147,8 @@ class NlpBuilder {
     return block_[static_cast<std::size_t>(k)][static_cast<std::size_t>(s)];
   }
   const std::vector<std::vector<int>>& blocks() const { return block_; }
+  /// The block of UAV k's total covariance T_k (after every stream's block), or -1.
+  int total_block(int k) const { return total_[static_cast<std::size_t>(k)]; }
   int scalar(double lo, double hi, double start);
   void row(nlp::QuadLogRow r) { rows_.push_back(std::move(r)); }
   /// Adds scale * (the affine's stream-gain terms) to a row (streams without a block skipped).
@@ -163,6 +172,8 @@ class NlpBuilder {
   int blocks_ = 0;
   std::vector<std::vector<int>> block_;
   std::vector<CMat> basis_;  // per block: U_b, or empty (the identity)
+  std::vector<int> total_;   // per UAV: the block of T_k (numbered after the streams), or -1
+  int totals_ = 0;
   struct ScalarSpec {
     double lo, hi, start;
   };

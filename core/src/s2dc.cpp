@@ -41,6 +41,7 @@ struct StepInputs {
   std::vector<bool> common_on;             // per UAV
   std::vector<std::vector<bool>> priv_on;  // per UAV, per served GT
   nlp::BlockForm form = nlp::BlockForm::kFactor;
+  bool totals = true;  // S2dcOptions::total_covariance_blocks
 };
 
 // The convex surrogate of one DC step at the iterate W^l (see s2dc.hpp for the formulation).
@@ -61,7 +62,7 @@ Surrogate build_surrogate(const StepInputs& in) {
     variable[uk].assign(n + 1, n > 0);
     if (n > 0) variable[uk][0] = in.common_on[uk];
   }
-  NlpBuilder nb(np, variable, M, in.form);
+  NlpBuilder nb(np, variable, M, in.form, nullptr, in.totals);
   // Slack for a concave log2 X (kept exactly): y <= X / X(W^l), started at 1.
   auto log_slack = [&](const Affine& X) {
     const double xl = X.value(it);
@@ -403,7 +404,7 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       reviving = false;
       --l;
     };
-    StepInputs in{&np, &from, &from_ev, mu, {}, {}, form};
+    StepInputs in{&np, &from, &from_ev, mu, {}, {}, form, o.total_covariance_blocks};
     for (std::size_t k = 0; k < it.size(); ++k) {
       in.common_on.push_back(!np.served[k].empty() && from[k][0].squaredNorm() > 0.0);
       std::vector<bool> on;

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "hetuav/random.hpp"
+#include "hetuav/random_problem.hpp"
 #include "nlp/quad_log_nlp.hpp"
 #include "precoding_common.hpp"
 
@@ -370,6 +371,115 @@ TEST(PrecodingCommon, CholeskyFactorKeepsTheGramMatrix) {
       }
     }
   EXPECT_EQ(hetuav::detail::cholesky_factor(CMat::Zero(2, 2)).norm(), 0.0);
+}
+
+// NlpBuilder's total covariances (cone form): a row holds T_k instead of most of UAV k's
+// streams (minus those it lacks), and 4 linear rows tie T_k to the streams; every row then takes
+// the value of the affine it stands for, at the start and at any point where T_k = sum_s W_ks,
+// with fewer Jacobian entries.
+TEST(PrecodingCommon, TotalCovarianceBlocksKeepEveryRowsValue) {
+  using hetuav::detail::Affine;
+  using hetuav::detail::NlpBuilder;
+  hetuav::Rng rng(17);
+  int checked = 0;
+  for (int t = 0; t < 200 && checked < 4; ++t) {
+    const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + t);
+    if (p.antennas != 2 || p.uavs() < 2 || p.served_count() < 3) continue;
+    ++checked;
+    const hetuav::PrecodingProblem np = hetuav::detail::normalise(p);
+    const int K = np.uavs();
+    std::vector<std::vector<bool>> variable(static_cast<std::size_t>(K));
+    hetuav::detail::Iterate it(static_cast<std::size_t>(K));
+    for (int k = 0; k < K; ++k) {
+      const std::size_t n = np.served[static_cast<std::size_t>(k)].size();
+      variable[static_cast<std::size_t>(k)].assign(n + 1, n > 0);
+      for (std::size_t s = 0; s < n + 1; ++s) {
+        CMat V(2, 2);
+        for (int a = 0; a < 4; ++a) V(a % 2, a / 2) = {rng.normal(), rng.normal()};
+        it[static_cast<std::size_t>(k)].push_back(n > 0 ? V : CMat(CMat::Zero(2, 2)));
+      }
+    }
+    const hetuav::detail::RsmaTerms T{np};
+    std::vector<Affine> affines;
+    for (int k = 0; k < K; ++k) {
+      const auto& served = np.served[static_cast<std::size_t>(k)];
+      for (std::size_t j = 0; j < served.size(); ++j) {
+        affines.push_back(T.gt_N(k, served[j]));
+        affines.push_back(T.gt_B(k, served[j]));
+        affines.push_back(T.gt_D(k, served[j], static_cast<int>(j)));
+        for (int e : np.eves_of(k)) affines.push_back(T.eve_Y(k, e, static_cast<int>(j)));
+      }
+      if (served.empty()) continue;
+      for (int e : np.eves_of(k)) {
+        affines.push_back(T.eve_Z(k, e));
+        affines.push_back(T.eve_U(k, e));
+      }
+    }
+    // A second point: every stream a random Hermitian matrix (the rows are linear in W, PSD or
+    // not), each total the sum of its UAV's streams.
+    std::vector<std::vector<CMat>> W(static_cast<std::size_t>(K));
+    for (int k = 0; k < K; ++k)
+      for (std::size_t s = 0; s < it[static_cast<std::size_t>(k)].size(); ++s)
+        W[static_cast<std::size_t>(k)].push_back(random_hermitian(rng, 2));
+    auto put = [](std::vector<double>& x, int offset, const CMat& M) {
+      x[static_cast<std::size_t>(offset)] = M(0, 0).real();
+      x[static_cast<std::size_t>(offset) + 1] = M(1, 1).real();
+      x[static_cast<std::size_t>(offset) + 2] = M(1, 0).real();
+      x[static_cast<std::size_t>(offset) + 3] = M(1, 0).imag();
+    };
+    std::size_t nnz[2] = {0, 0};
+    for (const bool totals : {false, true}) {
+      NlpBuilder nb(np, variable, 2, hetuav::nlp::BlockForm::kHermitian, nullptr, totals);
+      for (const Affine& X : affines) {
+        QuadLogRow r;
+        r.constant = X.c0;
+        nb.add_affine(r, X, 1.0);
+        nb.row(std::move(r));
+      }
+      int with_total = 0;
+      for (int k = 0; k < K; ++k) with_total += nb.total_block(k) >= 0;
+      EXPECT_EQ(with_total > 0, totals);
+      auto q = nb.build(QuadLogRow{}, it);
+      std::vector<double> x(static_cast<std::size_t>(q->n())), g(static_cast<std::size_t>(q->m()));
+      q->start(x.data());
+      q->g(x.data(), g.data());
+      for (std::size_t r = 0; r < affines.size(); ++r) {
+        const double ref = affines[r].value(it);
+        EXPECT_NEAR(g[r], ref, 1e-10 * std::max(1.0, std::abs(ref))) << "row " << r;
+      }
+      for (std::size_t r = affines.size(); r < q->rows().size(); ++r) {
+        if (q->rows()[r].lo == q->rows()[r].hi) {
+          EXPECT_NEAR(g[r], 0.0, 1e-12) << "T_k = sum_s W_ks at the start";
+        }
+      }
+      for (int k = 0; k < K; ++k) {
+        CMat sum = CMat::Zero(2, 2);
+        for (std::size_t s = 0; s < W[static_cast<std::size_t>(k)].size(); ++s) {
+          const int b = nb.block(k, static_cast<int>(s));
+          if (b < 0) continue;
+          put(x, q->block_offset(b), W[static_cast<std::size_t>(k)][s]);
+          sum += W[static_cast<std::size_t>(k)][s];
+        }
+        if (nb.total_block(k) >= 0) put(x, q->block_offset(nb.total_block(k)), sum);
+      }
+      q->g(x.data(), g.data());
+      for (std::size_t r = 0; r < affines.size(); ++r) {
+        double ref = affines[r].c0;
+        for (const auto& term : affines[r].terms)
+          ref +=
+              term.coef * (term.h->adjoint() *
+                           W[static_cast<std::size_t>(term.k)][static_cast<std::size_t>(term.s)] *
+                           *term.h)(0, 0)
+                              .real();
+        EXPECT_NEAR(g[r], ref, 1e-10 * std::max(1.0, std::abs(ref))) << "row " << r;
+      }
+      std::vector<int> jr, jc;
+      q->jac_structure(jr, jc);
+      nnz[totals] = jr.size();
+    }
+    EXPECT_LT(nnz[1], nnz[0]) << "instance " << t;
+  }
+  EXPECT_EQ(checked, 4);
 }
 
 }  // namespace
