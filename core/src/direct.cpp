@@ -27,7 +27,8 @@ struct DirectModel {
   std::vector<CMat> basis;  // per block: w = U z (empty: the identity)
 };
 
-DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const Evaluation& ev) {
+DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const Evaluation& ev,
+                         bool totals) {
   const int K = np.uavs();
   const RsmaTerms T{np};
   // A UAV whose common stream is off at the start keeps it off: at w_c = 0 its common rates
@@ -43,7 +44,7 @@ DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const
     common_on[uk] = n > 0 && !start[uk].empty() && start[uk].front().squaredNorm() > 0.0;
     variable[uk][0] = common_on[uk];
   }
-  NlpBuilder nb(np, variable, 1, nlp::BlockForm::kCholesky, &start);  // no phase gauge
+  NlpBuilder nb(np, variable, 1, nlp::BlockForm::kCholesky, &start, totals);  // no phase gauge
   // sign * log2 X added to a "row <= 0" through a slack that can only over-state the row:
   // +log2 X gets y >= X/X0, -log2 X gets y <= X/X0.
   auto add_log = [&](QuadLogRow& row, const Affine& X, double sign) {
@@ -121,10 +122,11 @@ DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const
 namespace detail {
 
 RefineResult refine_direct(const PrecodingProblem& problem, const PrecodingProblem& np,
-                           Precoders& pc, Evaluation& ev, const nlp::SolverOptions& so) {
+                           Precoders& pc, Evaluation& ev, const nlp::SolverOptions& so,
+                           bool totals) {
   Iterate start = iterate_from(problem, pc, 1);
   const Evaluation nev = evaluate_gains(np, gains_of_iterate(np, start));
-  DirectModel m = build_direct(np, start, nev);
+  DirectModel m = build_direct(np, start, nev, totals);
   const nlp::SolveResult res = nlp::solve(*m.nlp, so);
   RefineResult rr{res.status, res.iterations, false};
   if (res.x.empty()) return rr;
@@ -151,14 +153,14 @@ RefineResult refine_direct(const PrecodingProblem& problem, const PrecodingProbl
 
 std::vector<Refined> refine_starts(const PrecodingProblem& problem, const PrecodingProblem& np,
                                    const std::vector<Start>& starts, const nlp::SolverOptions& so,
-                                   WorkerPool& pool) {
+                                   WorkerPool& pool, bool totals) {
   std::vector<Refined> out(starts.size());
   pool.run(static_cast<int>(starts.size()), [&](int i) {
     Refined& o = out[static_cast<std::size_t>(i)];
     o.pc = starts[static_cast<std::size_t>(i)].precoders;
     o.ev = evaluate(problem, o.pc);
     repair_common(problem, o.pc, o.ev);
-    o.rr = refine_direct(problem, np, o.pc, o.ev, so);
+    o.rr = refine_direct(problem, np, o.pc, o.ev, so, totals);
   });
   return out;
 }
@@ -205,8 +207,8 @@ PrecodeReport DirectPrecoder::precode(const PrecodingProblem& problem,
   so.max_iter = options_.max_iterations;
   so.deadline = deadline;
   so.warm_start = false;
-  std::vector<Refined> outcomes =
-      refine_starts(problem, np, starts, so, start_pool(options_.threads));
+  std::vector<Refined> outcomes = refine_starts(
+      problem, np, starts, so, start_pool(options_.threads), options_.total_covariances);
   bool have = false, hit_deadline = false, hit_limit = false;
   for (std::size_t i = 0; i < starts.size(); ++i) {
     Refined& o = outcomes[i];

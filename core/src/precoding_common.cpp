@@ -325,10 +325,57 @@ NlpBuilder::NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector
       basis_.push_back(std::move(U));
     }
   total_.assign(variable.size(), -1);
-  if (form == nlp::BlockForm::kHermitian && totals)
+  // T_k's M^2 reals against its streams' (a block holds block_reals()): only where they are at
+  // most half the size, so the rows that use T_k pay for its M^2 equality rows; and only for
+  // M = 2 (T_k costs one stream's reals there). With M = 4 the population's S2DC took 1.8x as
+  // long with them (48 instances: 354 -> 633 ms mean; their 16 equalities are quadratic in the
+  // factor forms), with M = 2 0.8x (52 instances: 128 -> 101 ms; docs/bench-precode.md).
+  const int M = np.antennas;
+  if (totals && M == 2)
     for (std::size_t k = 0; k < variable.size(); ++k)
-      if (std::count(variable[k].begin(), variable[k].end(), true) >= 2)
-        total_[k] = blocks_ + totals_++;
+      if (const auto v = std::count(variable[k].begin(), variable[k].end(), true);
+          v >= 2 && v * block_reals() > 2 * M * M) {
+        total_[k] = static_cast<int>(scalars_.size());
+        for (int e = 0; e < M * M; ++e) scalar(-nlp::kInf, nlp::kInf, 0.0);
+      }
+}
+
+namespace {
+// The M^2 reals of a Hermitian T: T_00 .. T_(M-1)(M-1), then Re T_ij, Im T_ij for i > j
+// (column by column). selector(M, e) is the G with tr(G T) = real e of T; coefficients(G) the
+// coefficients of tr(G T) on the reals.
+CMat selector(int M, int e) {
+  CMat G = CMat::Zero(M, M);
+  if (e < M) {
+    G(e, e) = 1.0;
+    return G;
+  }
+  int at = M;
+  for (int j = 0; j < M; ++j)
+    for (int i = j + 1; i < M; ++i, at += 2)
+      if (e == at || e == at + 1) {
+        G(i, j) = e == at ? std::complex<double>(0.5, 0.0) : std::complex<double>(0.0, 0.5);
+        G(j, i) = std::conj(G(i, j));
+      }
+  return G;
+}
+
+std::vector<double> coefficients(const CMat& G) {
+  const auto M = static_cast<int>(G.rows());
+  std::vector<double> c;
+  for (int i = 0; i < M; ++i) c.push_back(G(i, i).real());
+  for (int j = 0; j < M; ++j)
+    for (int i = j + 1; i < M; ++i) {
+      c.push_back(2.0 * G(i, j).real());
+      c.push_back(2.0 * G(i, j).imag());
+    }
+  return c;
+}
+}  // namespace
+
+CMat NlpBuilder::in_block(int b, const CMat& G) const {
+  const CMat& U = basis_[static_cast<std::size_t>(b)];
+  return U.size() == 0 ? G : CMat(U.adjoint() * G * U);
 }
 
 int NlpBuilder::scalar(double lo, double hi, double start) {
@@ -337,8 +384,8 @@ int NlpBuilder::scalar(double lo, double hi, double start) {
 }
 
 void NlpBuilder::add_affine(nlp::QuadLogRow& row, const Affine& a, double scale) const {
-  // UAVs whose streams enter through T_k: more than half of their variable streams (at least
-  // two) appear, all through one channel with one coefficient.
+  // UAVs whose streams enter through T_k: those that appear enter through one channel with one
+  // coefficient, and T_k (M^2 reals) minus the streams that do not appear is smaller than they.
   std::vector<bool> through_total(total_.size(), false);
   for (std::size_t k = 0; k < total_.size(); ++k) {
     if (total_[k] < 0) continue;
@@ -352,17 +399,20 @@ void NlpBuilder::add_affine(nlp::QuadLogRow& row, const Affine& a, double scale)
       ++count;
     }
     for (int b : block_[k]) variables += b >= 0;
-    if (!uniform || count < 2 || 2 * count <= variables) continue;
+    const int M = np_.antennas;
+    if (!uniform || count * block_reals() <= M * M + (variables - count) * block_reals()) continue;
     through_total[k] = true;
     const CMat G = (scale * first->coef) * (*first->h * first->h->adjoint());
-    row.quad.emplace_back(total_[k], G);
+    const std::vector<double> c = coefficients(G);
+    for (std::size_t e = 0; e < c.size(); ++e)
+      if (c[e] != 0.0) row.linear.emplace_back(total_[k] + static_cast<int>(e), c[e]);
     for (std::size_t s = 0; s < block_[k].size(); ++s) {  // minus the streams it lacks
       const int b = block_[k][s];
       if (b < 0) continue;
       const bool present = std::any_of(a.terms.begin(), a.terms.end(), [&](const Affine::Term& t) {
         return t.k == static_cast<int>(k) && t.s == static_cast<int>(s);
       });
-      if (!present) row.quad.emplace_back(b, -G);
+      if (!present) row.quad.emplace_back(b, -in_block(b, G));
     }
   }
   for (const auto& t : a.terms) {
@@ -408,41 +458,38 @@ std::unique_ptr<nlp::QuadLogNlp> NlpBuilder::build(nlp::QuadLogRow objective,
   for (std::size_t k = 0; k < block_.size(); ++k) {
     nlp::QuadLogRow r;  // power: tr T_k or the sum of the streams' traces <= 1
     if (total_[k] >= 0) {
-      r.quad.emplace_back(total_[k], CMat::Identity(M, M));
+      for (int e = 0; e < M; ++e) r.linear.emplace_back(total_[k] + e, 1.0);
     } else {
       for (int b : block_[k])
         if (b >= 0) r.quad.emplace_back(b, CMat::Identity(M, M));
     }
-    if (r.quad.empty()) continue;
+    if (r.quad.empty() && r.linear.empty()) continue;
     r.hi = 1.0;
     rows_.push_back(std::move(r));
     if (total_[k] < 0) continue;
-    // T_k - sum_s W_ks = 0, entry by entry: tr(G W) picks W_00, W_11, Re W_10, Im W_10.
-    const std::complex<double> half(0.5, 0.0), ihalf(0.0, 0.5);
-    for (int e = 0; e < 4; ++e) {
-      CMat G = CMat::Zero(2, 2);
-      if (e < 2) {
-        G(e, e) = 1.0;
-      } else {
-        G(1, 0) = e == 2 ? half : ihalf;
-        G(0, 1) = std::conj(G(1, 0));
-      }
+    // T_k = sum_s W_ks, real by real (its start: the start's streams summed).
+    CMat T = CMat::Zero(M, M);
+    for (std::size_t s = 0; s < block_[k].size(); ++s)
+      if (block_[k][s] >= 0) T += start[k][s] * start[k][s].adjoint();
+    for (int e = 0; e < M * M; ++e) {
+      const CMat G = selector(M, e);
       nlp::QuadLogRow t;
-      t.quad.emplace_back(total_[k], G);
+      t.linear.emplace_back(total_[k] + e, 1.0);
       for (int b : block_[k])
-        if (b >= 0) t.quad.emplace_back(b, -G);
+        if (b >= 0) t.quad.emplace_back(b, -in_block(b, G));
       t.lo = t.hi = 0.0;
       rows_.push_back(std::move(t));
+      scalars_[static_cast<std::size_t>(total_[k] + e)].start = (G * T).trace().real();
     }
   }
-  auto q = std::make_unique<nlp::QuadLogNlp>(M, columns_, blocks_ + totals_,
-                                             static_cast<int>(scalars_.size()), form_, totals_);
+  auto q = std::make_unique<nlp::QuadLogNlp>(M, columns_, blocks_,
+                                             static_cast<int>(scalars_.size()), form_);
   for (std::size_t v = 0; v < scalars_.size(); ++v)
     q->set_scalar_bounds(static_cast<int>(v), scalars_[v].lo, scalars_[v].hi);
   q->set_objective(std::move(objective));
   for (auto& r : rows_) q->add_row(std::move(r));
   q->finalize();
-  std::vector<CMat> blocks(static_cast<std::size_t>(blocks_ + totals_));
+  std::vector<CMat> blocks(static_cast<std::size_t>(blocks_));
   for (std::size_t k = 0; k < block_.size(); ++k)
     for (std::size_t s = 0; s < block_[k].size(); ++s)
       if (block_[k][s] >= 0) {
@@ -460,18 +507,6 @@ std::unique_ptr<nlp::QuadLogNlp> NlpBuilder::build(nlp::QuadLogRow objective,
           B = cholesky_factor(V);
         }
       }
-  for (std::size_t k = 0; k < block_.size(); ++k) {
-    if (total_[k] < 0) continue;
-    // A factor of T_k = sum_s V V^H: the streams' factors side by side.
-    CMat& T = blocks[static_cast<std::size_t>(total_[k])];
-    T.resize(M, 0);
-    for (std::size_t s = 0; s < block_[k].size(); ++s) {
-      if (block_[k][s] < 0) continue;
-      const CMat& V = start[k][s];
-      T.conservativeResize(M, T.cols() + V.cols());
-      T.rightCols(V.cols()) = V;
-    }
-  }
   std::vector<double> x0;
   for (const auto& sc : scalars_) x0.push_back(sc.start);
   q->set_start(blocks, x0);

@@ -103,8 +103,10 @@ struct RefineResult {
   int iterations = 0;
   bool improved = false;
 };
+/// `totals`: the NLP holds each UAV's total covariance (NlpBuilder's `totals`).
 RefineResult refine_direct(const PrecodingProblem& problem, const PrecodingProblem& np,
-                           Precoders& pc, Evaluation& ev, const nlp::SolverOptions& so);
+                           Precoders& pc, Evaluation& ev, const nlp::SolverOptions& so,
+                           bool totals = true);
 
 /// An answer with its evaluation and the refinement that produced it.
 struct Refined {
@@ -117,7 +119,7 @@ struct Refined {
 /// and S2DC's flat-region fallback.
 std::vector<Refined> refine_starts(const PrecodingProblem& problem, const PrecodingProblem& np,
                                    const std::vector<Start>& starts, const nlp::SolverOptions& so,
-                                   WorkerPool& pool);
+                                   WorkerPool& pool, bool totals = true);
 
 /// Assembles a QuadLogNlp over stream factors: block map, scalar variables, rows.
 class NlpBuilder {
@@ -130,13 +132,15 @@ class NlpBuilder {
   /// W = w w^H, a singular direction of every Hessian) on the slice through the start that is
   /// orthogonal to the phase orbit, Im(w_start^H w) = 0; holding w_0 itself real instead is
   /// badly conditioned wherever w_0 is small (the slice is then nearly along the orbit).
-  /// kHermitian with `totals`: every UAV with two or more variable streams also gets its total
-  /// covariance T_k = sum_s W_ks as a free block (4 linear equality rows tie it to the streams),
-  /// and a row in which most of a UAV's streams enter through one channel with one coefficient (the
-  /// interference it causes, an Eve's received power) holds T_k instead of those streams (minus
-  /// the few it lacks). Every GT's and Eve's row otherwise holds every stream of every UAV that
-  /// covers it, so the KKT system's Schur complement on the streams is dense; with the totals it
-  /// couples each UAV's own streams and the totals only.
+  /// With `totals` and M = 2, every UAV whose variable streams hold more than twice M^2 reals
+  /// also gets its total covariance T_k = sum_s W_ks as M^2 real scalars (total_scalar), tied
+  /// to the streams by M^2 equality rows (linear in the cone form, quadratic in the factor
+  /// forms), and a row in which a UAV's streams enter through one channel with one coefficient
+  /// (the interference it causes, an Eve's received power) holds T_k instead of them (minus
+  /// those it lacks) where that is smaller; the UAV's power row is tr T_k <= 1. Without them
+  /// every GT's and Eve's row holds every stream of every UAV that covers it, and the KKT
+  /// system's Schur complement on the streams is dense; with them it couples each UAV's own
+  /// streams and the totals.
   NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector<bool>>& variable,
              int columns, nlp::BlockForm form = nlp::BlockForm::kFactor,
              const Iterate* basis = nullptr, bool totals = true);
@@ -147,8 +151,8 @@ class NlpBuilder {
     return block_[static_cast<std::size_t>(k)][static_cast<std::size_t>(s)];
   }
   const std::vector<std::vector<int>>& blocks() const { return block_; }
-  /// The block of UAV k's total covariance T_k (after every stream's block), or -1.
-  int total_block(int k) const { return total_[static_cast<std::size_t>(k)]; }
+  /// The first of UAV k's M^2 total-covariance scalars (see the constructor), or -1.
+  int total_scalar(int k) const { return total_[static_cast<std::size_t>(k)]; }
   int scalar(double lo, double hi, double start);
   void row(nlp::QuadLogRow r) { rows_.push_back(std::move(r)); }
   /// Adds scale * (the affine's stream-gain terms) to a row (streams without a block skipped).
@@ -172,8 +176,14 @@ class NlpBuilder {
   int blocks_ = 0;
   std::vector<std::vector<int>> block_;
   std::vector<CMat> basis_;  // per block: U_b, or empty (the identity)
-  std::vector<int> total_;   // per UAV: the block of T_k (numbered after the streams), or -1
-  int totals_ = 0;
+  std::vector<int> total_;   // per UAV: the first scalar of T_k, or -1
+  // Reals per block: M^2 in the cone form, 2 M columns otherwise.
+  int block_reals() const {
+    return form_ == nlp::BlockForm::kHermitian ? np_.antennas * np_.antennas
+                                               : 2 * np_.antennas * columns_;
+  }
+  // G in block b's own variables: U_b^H G U_b with a basis, else G.
+  CMat in_block(int b, const CMat& G) const;
   struct ScalarSpec {
     double lo, hi, start;
   };

@@ -858,7 +858,7 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
       const StartOutcome& from = outcomes[candidates[static_cast<std::size_t>(c)]];
       pl.pc = from.best;
       pl.ev = from.best_ev;
-      pl.rr = refine_direct(problem, np, pl.pc, pl.ev, so);
+      pl.rr = refine_direct(problem, np, pl.pc, pl.ev, so, options_.total_covariance_blocks);
     });
     for (std::size_t c = 1; c < polished.size(); ++c)
       if (polished[c].ev.objective > polished[chosen].ev.objective) chosen = c;
@@ -897,7 +897,7 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
     so.max_iter = options_.flat_fallback_iterations;
     so.deadline = deadline;
     so.warm_start = false;
-    flat = refine_starts(problem, np, starts, so, pool);
+    flat = refine_starts(problem, np, starts, so, pool, options_.total_covariance_blocks);
     double f = answer_f;
     for (std::size_t i = 0; i < flat.size(); ++i) {
       deadline_hit = deadline_hit || flat[i].rr.status == nlp::SolveStatus::kTimeLimit;

@@ -373,30 +373,37 @@ TEST(PrecodingCommon, CholeskyFactorKeepsTheGramMatrix) {
   EXPECT_EQ(hetuav::detail::cholesky_factor(CMat::Zero(2, 2)).norm(), 0.0);
 }
 
-// NlpBuilder's total covariances (cone form): a row holds T_k instead of most of UAV k's
-// streams (minus those it lacks), and 4 linear rows tie T_k to the streams; every row then takes
-// the value of the affine it stands for, at the start and at any point where T_k = sum_s W_ks,
-// with fewer Jacobian entries.
+// NlpBuilder's total covariances: a row holds T_k instead of most of UAV k's streams (minus
+// those it lacks), and M^2 equality rows tie T_k to the streams; every row then takes the value
+// of the affine it stands for wherever T_k = sum_s W_ks (at the start; in the cone form, whose
+// rows are linear in W, at any Hermitian point too), with fewer Jacobian entries. Every block
+// form: the cone form (M = 2), M x M Cholesky factors, rank-one vectors in a basis (the direct
+// NLP's form).
 TEST(PrecodingCommon, TotalCovarianceBlocksKeepEveryRowsValue) {
   using hetuav::detail::Affine;
   using hetuav::detail::NlpBuilder;
+  using hetuav::nlp::BlockForm;
   hetuav::Rng rng(17);
-  int checked = 0;
-  for (int t = 0; t < 200 && checked < 4; ++t) {
+  int checked[2] = {0, 0};               // M = 2, M = 4
+  std::size_t nnz[3][2] = {};            // Jacobian entries per form, without and with the totals
+  int built_with_totals[3] = {0, 0, 0};  // UAVs given a total, per form
+  for (int t = 0; t < 300 && checked[0] + checked[1] < 6; ++t) {
     const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + t);
-    if (p.antennas != 2 || p.uavs() < 2 || p.served_count() < 3) continue;
-    ++checked;
+    if (p.uavs() < 2 || p.served_count() < 3 || checked[p.antennas == 4] >= 3) continue;
+    ++checked[p.antennas == 4];
     const hetuav::PrecodingProblem np = hetuav::detail::normalise(p);
-    const int K = np.uavs();
+    const int K = np.uavs(), M = np.antennas;
     std::vector<std::vector<bool>> variable(static_cast<std::size_t>(K));
-    hetuav::detail::Iterate it(static_cast<std::size_t>(K));
+    hetuav::detail::Iterate full(static_cast<std::size_t>(K)), vec(static_cast<std::size_t>(K));
     for (int k = 0; k < K; ++k) {
       const std::size_t n = np.served[static_cast<std::size_t>(k)].size();
       variable[static_cast<std::size_t>(k)].assign(n + 1, n > 0);
       for (std::size_t s = 0; s < n + 1; ++s) {
-        CMat V(2, 2);
-        for (int a = 0; a < 4; ++a) V(a % 2, a / 2) = {rng.normal(), rng.normal()};
-        it[static_cast<std::size_t>(k)].push_back(n > 0 ? V : CMat(CMat::Zero(2, 2)));
+        CMat V = CMat::Zero(M, M);
+        if (n > 0)
+          for (int a = 0; a < M * M; ++a) V(a % M, a / M) = {rng.normal(), rng.normal()};
+        full[static_cast<std::size_t>(k)].push_back(V);
+        vec[static_cast<std::size_t>(k)].push_back(V.col(0));
       }
     }
     const hetuav::detail::RsmaTerms T{np};
@@ -415,71 +422,90 @@ TEST(PrecodingCommon, TotalCovarianceBlocksKeepEveryRowsValue) {
         affines.push_back(T.eve_U(k, e));
       }
     }
-    // A second point: every stream a random Hermitian matrix (the rows are linear in W, PSD or
-    // not), each total the sum of its UAV's streams.
+    // The cone form's second point: every stream a random Hermitian matrix (its rows are
+    // linear in W, PSD or not), each total the sum of its UAV's streams.
     std::vector<std::vector<CMat>> W(static_cast<std::size_t>(K));
     for (int k = 0; k < K; ++k)
-      for (std::size_t s = 0; s < it[static_cast<std::size_t>(k)].size(); ++s)
-        W[static_cast<std::size_t>(k)].push_back(random_hermitian(rng, 2));
-    auto put = [](std::vector<double>& x, int offset, const CMat& M) {
-      x[static_cast<std::size_t>(offset)] = M(0, 0).real();
-      x[static_cast<std::size_t>(offset) + 1] = M(1, 1).real();
-      x[static_cast<std::size_t>(offset) + 2] = M(1, 0).real();
-      x[static_cast<std::size_t>(offset) + 3] = M(1, 0).imag();
+      for (std::size_t s = 0; s < full[static_cast<std::size_t>(k)].size(); ++s)
+        W[static_cast<std::size_t>(k)].push_back(random_hermitian(rng, M));
+    auto put = [](std::vector<double>& x, int offset, const CMat& H) {
+      x[static_cast<std::size_t>(offset)] = H(0, 0).real();
+      x[static_cast<std::size_t>(offset) + 1] = H(1, 1).real();
+      x[static_cast<std::size_t>(offset) + 2] = H(1, 0).real();
+      x[static_cast<std::size_t>(offset) + 3] = H(1, 0).imag();
     };
-    std::size_t nnz[2] = {0, 0};
-    for (const bool totals : {false, true}) {
-      NlpBuilder nb(np, variable, 2, hetuav::nlp::BlockForm::kHermitian, nullptr, totals);
-      for (const Affine& X : affines) {
-        QuadLogRow r;
-        r.constant = X.c0;
-        nb.add_affine(r, X, 1.0);
-        nb.row(std::move(r));
-      }
-      int with_total = 0;
-      for (int k = 0; k < K; ++k) with_total += nb.total_block(k) >= 0;
-      EXPECT_EQ(with_total > 0, totals);
-      auto q = nb.build(QuadLogRow{}, it);
-      std::vector<double> x(static_cast<std::size_t>(q->n())), g(static_cast<std::size_t>(q->m()));
-      q->start(x.data());
-      q->g(x.data(), g.data());
-      for (std::size_t r = 0; r < affines.size(); ++r) {
-        const double ref = affines[r].value(it);
-        EXPECT_NEAR(g[r], ref, 1e-10 * std::max(1.0, std::abs(ref))) << "row " << r;
-      }
-      for (std::size_t r = affines.size(); r < q->rows().size(); ++r) {
-        if (q->rows()[r].lo == q->rows()[r].hi) {
-          EXPECT_NEAR(g[r], 0.0, 1e-12) << "T_k = sum_s W_ks at the start";
+    enum class Form { kCone, kCholesky, kVectors };
+    for (const Form form : {Form::kCone, Form::kCholesky, Form::kVectors}) {
+      if (form == Form::kCone && M != 2) continue;
+      const hetuav::detail::Iterate& start = form == Form::kVectors ? vec : full;
+      for (const bool totals : {false, true}) {
+        const std::string what = "instance " + std::to_string(t) + " form " +
+                                 std::to_string(static_cast<int>(form)) + " totals " +
+                                 std::to_string(totals);
+        NlpBuilder nb(np, variable, form == Form::kVectors ? 1 : M,
+                      form == Form::kCone ? BlockForm::kHermitian : BlockForm::kCholesky,
+                      form == Form::kVectors ? &vec : nullptr, totals);
+        for (const Affine& X : affines) {
+          QuadLogRow r;
+          r.constant = X.c0;
+          nb.add_affine(r, X, 1.0);
+          nb.row(std::move(r));
         }
-      }
-      for (int k = 0; k < K; ++k) {
-        CMat sum = CMat::Zero(2, 2);
-        for (std::size_t s = 0; s < W[static_cast<std::size_t>(k)].size(); ++s) {
-          const int b = nb.block(k, static_cast<int>(s));
-          if (b < 0) continue;
-          put(x, q->block_offset(b), W[static_cast<std::size_t>(k)][s]);
-          sum += W[static_cast<std::size_t>(k)][s];
+        int with_total = 0;
+        for (int k = 0; k < K; ++k) with_total += nb.total_scalar(k) >= 0;
+        if (!totals || M != 2) {  // (M = 4: none, see NlpBuilder)
+          EXPECT_EQ(with_total, 0) << what;
         }
-        if (nb.total_block(k) >= 0) put(x, q->block_offset(nb.total_block(k)), sum);
+        built_with_totals[static_cast<int>(form)] += with_total;
+        auto q = nb.build(QuadLogRow{}, start);
+        std::vector<double> x(static_cast<std::size_t>(q->n())),
+            g(static_cast<std::size_t>(q->m()));
+        q->start(x.data());
+        q->g(x.data(), g.data());
+        for (std::size_t r = 0; r < affines.size(); ++r) {
+          const double ref = affines[r].value(start);
+          EXPECT_NEAR(g[r], ref, 1e-10 * std::max(1.0, std::abs(ref))) << what << " row " << r;
+        }
+        for (std::size_t r = affines.size(); r < q->rows().size(); ++r) {
+          if (q->rows()[r].lo == q->rows()[r].hi) {
+            EXPECT_NEAR(g[r], 0.0, 1e-10) << what << ": T_k = sum_s W_ks at the start";
+          }
+        }
+        if (form == Form::kCone) {
+          for (int k = 0; k < K; ++k) {
+            CMat sum = CMat::Zero(2, 2);
+            for (std::size_t s = 0; s < W[static_cast<std::size_t>(k)].size(); ++s) {
+              const int b = nb.block(k, static_cast<int>(s));
+              if (b < 0) continue;
+              put(x, q->block_offset(b), W[static_cast<std::size_t>(k)][s]);
+              sum += W[static_cast<std::size_t>(k)][s];
+            }
+            if (nb.total_scalar(k) >= 0) put(x, q->scalar_index(nb.total_scalar(k)), sum);
+          }
+          q->g(x.data(), g.data());
+          for (std::size_t r = 0; r < affines.size(); ++r) {
+            double ref = affines[r].c0;
+            for (const auto& term : affines[r].terms)
+              ref += term.coef *
+                     (term.h->adjoint() *
+                      W[static_cast<std::size_t>(term.k)][static_cast<std::size_t>(term.s)] *
+                      *term.h)(0, 0)
+                         .real();
+            EXPECT_NEAR(g[r], ref, 1e-10 * std::max(1.0, std::abs(ref))) << what << " row " << r;
+          }
+        }
+        std::vector<int> jr, jc;
+        q->jac_structure(jr, jc);
+        nnz[static_cast<int>(form)][totals] += jr.size();
       }
-      q->g(x.data(), g.data());
-      for (std::size_t r = 0; r < affines.size(); ++r) {
-        double ref = affines[r].c0;
-        for (const auto& term : affines[r].terms)
-          ref +=
-              term.coef * (term.h->adjoint() *
-                           W[static_cast<std::size_t>(term.k)][static_cast<std::size_t>(term.s)] *
-                           *term.h)(0, 0)
-                              .real();
-        EXPECT_NEAR(g[r], ref, 1e-10 * std::max(1.0, std::abs(ref))) << "row " << r;
-      }
-      std::vector<int> jr, jc;
-      q->jac_structure(jr, jc);
-      nnz[totals] = jr.size();
     }
-    EXPECT_LT(nnz[1], nnz[0]) << "instance " << t;
   }
-  EXPECT_EQ(checked, 4);
+  EXPECT_EQ(checked[0], 3);
+  EXPECT_EQ(checked[1], 3);
+  for (int f = 0; f < 3; ++f) {
+    EXPECT_GT(built_with_totals[f], 0) << "form " << f;
+    EXPECT_LT(nnz[f][1], nnz[f][0]) << "form " << f;
+  }
 }
 
 }  // namespace

@@ -108,11 +108,12 @@ struct S2dcOptions {
   double polish_mu_init = 1e-4;
   /// How each convex step's PSD matrices are given to Ipopt (see the header comment).
   S2dcPsdForm psd_form = S2dcPsdForm::kAuto;
-  /// In the cone form (M = 2): each UAV's total covariance T_k = sum_s W_ks is one more matrix
-  /// of the step (tied to the streams by 4 linear equalities), and the rows where most of a
-  /// UAV's streams enter through one channel (the interference it causes, what its Eves
-  /// receive) hold T_k instead. The same convex step with a sparser KKT system: expert-motion
-  /// medians 20-45 % lower at N_K = 4..10 (docs/bench-precode.md). Ignored in the factor forms.
+  /// Each UAV's total covariance T_k = sum_s W_ks is M^2 more variables of every convex step
+  /// and of the polish (tied to the streams by M^2 equalities: linear in the cone form,
+  /// quadratic in the factor forms), and the rows where a UAV's streams enter together through
+  /// one channel (the interference it causes, what its Eves receive) hold T_k instead, where
+  /// that is smaller (precoding_common.hpp, NlpBuilder). The same problems with sparser KKT
+  /// systems: per-iteration cost 13-30 % lower at N_K = 4..10 (docs/bench-precode.md).
   bool total_covariance_blocks = true;
   bool use_slnr_start = true;
   bool use_mrt_starts = true;

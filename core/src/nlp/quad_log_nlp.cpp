@@ -43,13 +43,10 @@ std::vector<int> scalar_vars(const QuadLogRow& r) {
 }
 }  // namespace
 
-QuadLogNlp::QuadLogNlp(int antennas, int columns, int blocks, int scalars, BlockForm form,
-                       int free_blocks)
+QuadLogNlp::QuadLogNlp(int antennas, int columns, int blocks, int scalars, BlockForm form)
     : M_(antennas), C_(columns), blocks_(blocks), scalars_(scalars), form_(form) {
-  if (M_ < 1 || C_ < 1 || blocks_ < 0 || scalars_ < 0 || free_blocks < 0 || free_blocks > blocks)
+  if (M_ < 1 || C_ < 1 || blocks_ < 0 || scalars_ < 0)
     throw std::invalid_argument("QuadLogNlp: bad sizes");
-  if (free_blocks > 0 && form != BlockForm::kHermitian)
-    throw std::invalid_argument("QuadLogNlp: free blocks need the Hermitian form");
   if (form == BlockForm::kCholesky && C_ != M_ && C_ != 1)
     throw std::invalid_argument("QuadLogNlp: the Cholesky form needs columns = M or 1");
   if (form == BlockForm::kHermitian && (M_ != 2 || C_ != 2))
@@ -71,8 +68,8 @@ QuadLogNlp::QuadLogNlp(int antennas, int columns, int blocks, int scalars, Block
           x_lo_[im] = x_hi_[im] = 0.0;
         }
   if (form == BlockForm::kHermitian) {
-    cone_rows_ = blocks_ - free_blocks;  // free blocks: no cone row, no bounds
-    for (int b = 0; b < cone_rows_; ++b)
+    cone_rows_ = blocks_;
+    for (int b = 0; b < blocks_; ++b)
       for (int m = 0; m < M_; ++m) x_lo_[static_cast<std::size_t>(block_offset(b) + m)] = 0.0;
   }
 }
@@ -170,8 +167,7 @@ void QuadLogNlp::finalize() {
   hess_cols_.clear();
   const int columns = form_ == BlockForm::kHermitian ? 1 : C_;
   const int width = form_ == BlockForm::kHermitian ? block_size_ : 2 * M_;
-  const int curved = form_ == BlockForm::kHermitian ? cone_rows_ : blocks_;  // free: linear
-  for (int b = 0; b < curved; ++b)
+  for (int b = 0; b < blocks_; ++b)
     for (int c = 0; c < columns; ++c) {
       const int base = block_offset(b) + c * width;
       for (int i = 0; i < width; ++i)
@@ -396,7 +392,7 @@ void QuadLogNlp::hess_structure(std::vector<int>& rows, std::vector<int>& cols) 
 
 void QuadLogNlp::hess_values(const double* x, double sigma, const double* lambda, double* values) {
   if (form_ == BlockForm::kHermitian) {  // every row is linear in W but its cone row
-    for (int b = 0; b < cone_rows_; ++b)
+    for (int b = 0; b < blocks_; ++b)
       cone_hessian(x + block_offset(b), lambda[rows_.size() + static_cast<std::size_t>(b)],
                    values + b * 10);
     log_hessian(x, sigma, lambda, values);

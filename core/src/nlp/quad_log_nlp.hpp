@@ -58,11 +58,8 @@ struct QuadLogRow {
 class QuadLogNlp final : public SmoothNlp {
  public:
   /// `blocks` matrix blocks of M x columns each, followed by `scalars` scalar variables.
-  /// kHermitian only: the last `free_blocks` blocks are Hermitian matrices without a cone row
-  /// or bounds (sums of PSD blocks tied to them by linear rows, e.g. a UAV's total transmit
-  /// covariance: one block in every row its streams enter together).
   QuadLogNlp(int antennas, int columns, int blocks, int scalars,
-             BlockForm form = BlockForm::kFactor, int free_blocks = 0);
+             BlockForm form = BlockForm::kFactor);
 
   int block_offset(int b) const { return b * block_size_; }
   BlockForm form() const { return form_; }
@@ -80,7 +77,7 @@ class QuadLogNlp final : public SmoothNlp {
   const std::vector<QuadLogRow>& rows() const { return rows_; }
 
   int n() const override { return n_; }
-  /// The rows added, then (kHermitian) one cone row per block (but the free blocks).
+  /// The rows added, then (kHermitian) one cone row per block.
   int m() const override { return static_cast<int>(rows_.size()) + cone_rows_; }
   void bounds(double* x_lo, double* x_hi, double* g_lo, double* g_hi) const override;
   void start(double* x0) const override;
