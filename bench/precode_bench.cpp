@@ -95,6 +95,8 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.ipopt_warm_mu_init = v;
     else if (key == "ipopt_mu_init")
       o.ipopt_mu_init = v;
+    else if (key == "trial_max_iterations")
+      o.trial_max_iterations = static_cast<int>(v);
     else if (key == "total_covariance_blocks")
       o.total_covariance_blocks = v != 0.0;
     else if (key == "psd_form")  // 0: kFactor, 1: kCholesky, 2: kAuto (the default)
@@ -207,7 +209,8 @@ int main(int argc, char** argv) {
       "--s2dc", s2dc_overrides,
       "S2DC option overrides, KEY=VALUE,... (max_iterations, probe_iterations, finalists, "
       "threads, ipopt_max_iterations, ipopt_tolerance, ipopt_relative_tolerance, ipopt_mu_init, "
-      "ipopt_warm_duals, ipopt_warm_mu_init, psd_form, total_covariance_blocks, polish, "
+      "ipopt_warm_duals, ipopt_warm_mu_init, psd_form, total_covariance_blocks, "
+      "trial_max_iterations, polish, "
       "polish_max_iterations, "
       "polish_warm_start, polish_mu_init, extrapolate, penalty_initial, penalty_growth, "
       "penalty_max, relaxed_phase, "

@@ -437,7 +437,9 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       so.mu_init = o.ipopt_warm_mu_init;
     }
     so.acceptable_tol = std::max(so.tol, 1e-6);
-    so.max_iter = retrying ? o.cold_retry_iterations : o.ipopt_max_iterations;
+    so.max_iter = retrying    ? o.cold_retry_iterations
+                  : use_trial ? std::min(o.ipopt_max_iterations, o.trial_max_iterations)
+                              : o.ipopt_max_iterations;
     // Whether a rejected or failed answer of this solve earns a cold retry.
     auto retry_cold = [&](nlp::SolveStatus st) {
       if (retrying || o.cold_retry_iterations <= 0) return false;
@@ -590,6 +592,7 @@ void S2dcOptions::validate() const {
   if (!(polish_mu_init > 0.0 && std::isfinite(polish_mu_init)))
     throw std::invalid_argument("polish_mu_init must be finite and > 0");
   if (ipopt_max_iterations < 1) throw std::invalid_argument("ipopt_max_iterations must be >= 1");
+  if (trial_max_iterations < 1) throw std::invalid_argument("trial_max_iterations must be >= 1");
   if (!(ipopt_tolerance > 0.0)) throw std::invalid_argument("ipopt_tolerance must be > 0");
   if (!(ipopt_relative_tolerance >= 0.0 && ipopt_relative_tolerance < 1.0))
     throw std::invalid_argument("ipopt_relative_tolerance must be in [0, 1)");

@@ -235,6 +235,60 @@ TEST(DenseKkt, SparseFactorisationMatchesAnEigensolverOnIpoptShapedSystems) {
   EXPECT_GE(without_tail, 40) << "so are factorisations without one";
 }
 
+// Ipopt refactorises one pattern many times in the same arrays. With MA27's ikeep (marked by
+// analyse()), a factorisation after a sparse one clears only the entries that one wrote; every
+// refactorisation (new values on the pattern, some with Hessian shifts that change the pivots)
+// must give what a factorisation in fresh, zero-filled arrays gives.
+TEST(DenseKkt, RefactorisingInPlaceMatchesFreshArrays) {
+  hetuav::Rng rng(29);
+  int refactorised = 0;
+  for (int trial = 0; trial < 30; ++trial) {
+    const int nx = 8 + trial % 30, m = 4 + (trial * 5) % 25;
+    const Eigen::MatrixXd A0 = ipopt_kkt(rng, nx, m, 0.0);
+    Triplets t = to_triplets(A0, rng);
+    int nz = static_cast<int>(t.val.size()), nsteps = 0, iflag = 0;
+    std::array<int, 30> icntl{};
+    std::array<double, 5> cntl{};
+    std::array<int, 20> info{};
+    double ops = 0.0;
+    std::vector<int> ikeep(static_cast<std::size_t>(3 * t.n), -7);
+    dk::analyse(&t.n, &nz, t.irn.data(), t.icn.data(), nullptr, nullptr, ikeep.data(), nullptr,
+                &nsteps, &iflag, icntl.data(), cntl.data(), info.data(), &ops);
+    Factor kept;
+    kept.a.assign(static_cast<std::size_t>(info[4]), 1e300);  // garbage: never read as zeros
+    kept.iw.assign(static_cast<std::size_t>(info[5]), 0);
+    int la = static_cast<int>(kept.a.size()), liw = static_cast<int>(kept.iw.size());
+    for (int round = 0; round < 6; ++round) {
+      // New values on the same pattern; every other round a Hessian shift as Ipopt adds.
+      Triplets r = t;
+      for (auto& v : r.val) v *= 0.5 + rng.uniform();
+      if (round % 2 == 1)
+        for (std::size_t e = 0; e < r.val.size(); ++e)
+          if (r.irn[e] == r.icn[e] && r.irn[e] <= nx) r.val[e] += std::pow(10.0, round);
+      Eigen::MatrixXd A = Eigen::MatrixXd::Zero(t.n, t.n);
+      for (std::size_t e = 0; e < r.val.size(); ++e) {
+        const int i = r.irn[e] - 1, j = r.icn[e] - 1;
+        A(i, j) += r.val[e];
+        if (i != j) A(j, i) += r.val[e];
+      }
+      std::copy(r.val.begin(), r.val.end(), kept.a.begin());
+      dk::factorise_with(dk::Method::kSparse, &t.n, &nz, r.irn.data(), r.icn.data(), kept.a.data(),
+                         &la, kept.iw.data(), &liw, cntl.data(), kept.info.data(), ikeep.data());
+      const Factor fresh = factorise_with(r, dk::Method::kSparse);
+      ASSERT_EQ(kept.info[0], fresh.info[0]) << "trial " << trial << " round " << round;
+      EXPECT_EQ(kept.info[14], fresh.info[14]) << "trial " << trial << " round " << round;
+      const Eigen::VectorXd b =
+          Eigen::VectorXd::NullaryExpr(A.rows(), [&] { return rng.normal(); });
+      Factor copy = fresh;
+      const Eigen::VectorXd x = solve(kept, t.n, b), y = solve(copy, t.n, b);
+      EXPECT_LE((x - y).norm(), 1e-12 * std::max(1.0, y.norm()))
+          << "trial " << trial << " round " << round;
+      refactorised += round > 0 && dk::method_used(kept.iw.data()) == dk::Method::kSparse;
+    }
+  }
+  EXPECT_GE(refactorised, 140);
+}
+
 // Ipopt's inertia correction adds delta_x up to 1e20 to the Hessian block of [H + delta_x I,
 // J^T; J, 0]; with J of full row rank the inertia is then exactly (n, m, 0), however small the
 // Schur complement -J J^T / delta_x gets. A constraint node with a zero diagonal is pivoted

@@ -381,6 +381,7 @@ TEST(S2dc, OptionsAreValidated) {
   bad([](auto& o) { o.threads = 0; });
   bad([](auto& o) { o.threads = 65; });
   bad([](auto& o) { o.ipopt_mu_init = 0.0; });
+  bad([](auto& o) { o.trial_max_iterations = 0; });
   bad([](auto& o) { o.ipopt_warm_mu_init = 0.0; });
   bad([](auto& o) { o.ipopt_warm_mu_init = std::nan(""); });
   bad([](auto& o) { o.polish_mu_init = 0.0; });

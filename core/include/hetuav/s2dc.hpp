@@ -118,6 +118,13 @@ struct S2dcOptions {
   bool use_slnr_start = true;
   bool use_mrt_starts = true;
   int ipopt_max_iterations = 60;  ///< per convex step (a step that needs more is discarded)
+  /// Per trial step (the common-stream trial and the revival, whose start is infeasible): a
+  /// trial that Ipopt cannot make feasible within this many iterations is dropped (the start
+  /// goes on from its repaired start) instead of taking ipopt_max_iterations in restoration.
+  /// 20 made the expert's warm-started paper-4uav episode's p90 338 -> 258 ms (median equal),
+  /// but lost F on issue 3's population (F sum 1125.68 -> 1119.64; 80: 3.57 -> 0.91): the
+  /// trials that win there need their iterations. Default: ipopt_max_iterations' value.
+  int trial_max_iterations = 60;
   double ipopt_tolerance = 1e-6;  ///< Ipopt tol per step, the floor (see below)
   /// Each step's Ipopt tol is max(ipopt_tolerance, ipopt_relative_tolerance * |J|), J the true
   /// penalised objective at the step's start (0: always ipopt_tolerance). The outer loop stops

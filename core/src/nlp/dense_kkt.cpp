@@ -97,9 +97,10 @@ inline std::size_t sym(int i, int j, int n) {
                 : static_cast<std::size_t>(j) + static_cast<std::size_t>(i) * n;
 }
 
-// Sums the triplets into f (n x n, zeroed first): entry (i, j) at sym(i, j).
-void scatter(int order, int nz, const int* irn, const int* icn, const double* vals, double* f) {
-  std::fill(f, f + static_cast<std::size_t>(order) * order, 0.0);
+// Sums the triplets into f (n x n; zeroed first unless `zeroed`): entry (i, j) at sym(i, j).
+void scatter(int order, int nz, const int* irn, const int* icn, const double* vals, double* f,
+             bool zeroed = false) {
+  if (!zeroed) std::fill(f, f + static_cast<std::size_t>(order) * order, 0.0);
   for (int e = 0; e < nz; ++e) {
     const int i = irn[e] - 1, j = icn[e] - 1;
     if (i < 0 || i >= order || j < 0 || j >= order) continue;
@@ -162,8 +163,8 @@ class Graph {
 // dense_kkt.hpp); nodes it cannot pivot end in the dense tail. Returns false only on a LAPACK
 // argument error (the caller then factorises densely).
 bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double* vals, double* f,
-                 double* tail, double* work, int* iw, double u, int& neg, int& zero) {
-  scatter(order, nz, irn, icn, vals, f);
+                 double* tail, double* work, int* iw, double u, int& neg, int& zero, bool zeroed) {
+  scatter(order, nz, irn, icn, vals, f, zeroed);
   auto at = [&](int i, int j) -> double& { return f[sym(i, j, order)]; };
   Graph g(order);
   for (int e = 0; e < nz; ++e) {
@@ -371,6 +372,37 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
   return true;
 }
 
+// Zeroes every entry of f that the sparse factorisation recorded in iw wrote (its steps' pivot
+// blocks, their columns and the Schur updates among their neighbours; the tail's block): after
+// it f is all zeros again, at the cost of the factorisation's own updates instead of an n x n
+// fill (8 MB per factorisation at order 1000, 8 % of an expert-motion scale-8 run).
+void zero_touched(double* f, const int* iw, int order) {
+  const int steps = iw[3];
+  const int* piv = iw + kHeader;
+  const int* off = piv + 2 * order;
+  const int* list = off + order + 1 + order;  // after the tail's pivots
+  auto at = [&](int i, int j) -> double& { return f[sym(i, j, order)]; };
+  for (int t = 0; t < steps; ++t) {
+    const int p = piv[2 * t], q = piv[2 * t + 1];
+    const int* S = list + off[t];
+    const int s = off[t + 1] - off[t];
+    for (int x = 0; x < s; ++x)
+      for (int y = 0; y <= x; ++y) at(S[x], S[y]) = 0.0;
+    if (q == -2) continue;  // the tail: S is its node list
+    at(p, p) = 0.0;
+    for (int x = 0; x < s; ++x) at(S[x], p) = 0.0;
+    if (q >= 0) {
+      at(q, q) = 0.0;
+      at(q, p) = 0.0;
+      for (int x = 0; x < s; ++x) at(S[x], q) = 0.0;
+    }
+  }
+}
+
+// ikeep[0] after a sparse factorisation: f holds only what zero_touched clears. analyse() (which
+// Ipopt calls before every new pair of a and iw arrays) resets it.
+constexpr int kCleanMark = 0x4b4b5431;
+
 // Bunch-Kaufman on the dense lower triangle; returns false on a LAPACK argument
 // error.
 bool dense_ldlt(int* n, int nz, const int* irn, const int* icn, const double* vals, double* f,
@@ -399,9 +431,10 @@ Method method_used(const int* iw) {
 
 int tail_order(const int* iw) { return iw[2] == kSparseMethod ? iw[4] : 0; }
 
-void analyse(int* n, int* nz, const int* irn, const int* icn, int*, int*, int*, int*, int* nsteps,
-             int* iflag, int*, double*, int* info, double* ops) {
+void analyse(int* n, int* nz, const int* irn, const int* icn, int*, int*, int* ikeep, int*,
+             int* nsteps, int* iflag, int*, double*, int* info, double* ops) {
   std::fill(info, info + 20, 0);
+  if (ikeep && *n > 0) ikeep[0] = 0;  // the next a array's contents are unknown
   const int order = *n;
   for (int e = 0; e < *nz; ++e) {
     if (irn[e] < 1 || irn[e] > order || icn[e] < 1 || icn[e] > order) {
@@ -417,7 +450,7 @@ void analyse(int* n, int* nz, const int* irn, const int* icn, int*, int*, int*, 
 }
 
 void factorise_with(Method method, int* n, int* nz, const int* irn, const int* icn, double* a,
-                    int* la, int* iw, int* liw, double* cntl, int* info) {
+                    int* la, int* iw, int* liw, double* cntl, int* info, int* ikeep) {
   std::fill(info, info + 20, 0);
   const int order = *n;
   const long long need = real_space(order, *nz);
@@ -433,6 +466,11 @@ void factorise_with(Method method, int* n, int* nz, const int* irn, const int* i
   }
   double* f = a + *nz;
   const std::size_t nn = static_cast<std::size_t>(order) * static_cast<std::size_t>(order);
+  // After a sparse factorisation of this pattern in these arrays, f is cleared entry by entry.
+  const bool zeroed = ikeep && order > 0 && ikeep[0] == kCleanMark && iw[0] == *nz &&
+                      iw[1] == order && iw[2] == kSparseMethod;
+  if (zeroed) zero_touched(f, iw, order);
+  if (ikeep && order > 0) ikeep[0] = 0;
   iw[0] = *nz;
   iw[1] = order;
   iw[3] = 0;
@@ -444,8 +482,9 @@ void factorise_with(Method method, int* n, int* nz, const int* irn, const int* i
   const double u = cntl && cntl[0] > 0.0 ? std::min(cntl[0], 0.5) : kDefaultPivotThreshold;
   int neg = 0, zero = 0;
   if (method == Method::kSparse &&
-      sparse_ldlt(order, *nz, irn, icn, a, f, f + nn, f + 2 * nn, iw, u, neg, zero)) {
+      sparse_ldlt(order, *nz, irn, icn, a, f, f + nn, f + 2 * nn, iw, u, neg, zero, zeroed)) {
     iw[2] = kSparseMethod;
+    if (ikeep && order > 0) ikeep[0] = kCleanMark;
   } else {
     iw[2] = kDenseMethod;
     if (!dense_ldlt(n, *nz, irn, icn, a, f, iw, neg, zero)) {
@@ -461,8 +500,8 @@ void factorise_with(Method method, int* n, int* nz, const int* irn, const int* i
 }
 
 void factorise(int* n, int* nz, const int* irn, const int* icn, double* a, int* la, int* iw,
-               int* liw, int*, int*, int* maxfrt, int*, int*, double* cntl, int* info) {
-  factorise_with(Method::kAuto, n, nz, irn, icn, a, la, iw, liw, cntl, info);
+               int* liw, int* ikeep, int*, int* maxfrt, int*, int*, double* cntl, int* info) {
+  factorise_with(Method::kAuto, n, nz, irn, icn, a, la, iw, liw, cntl, info, ikeep);
   *maxfrt = std::max(*n, 1);
 }
 

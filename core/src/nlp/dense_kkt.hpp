@@ -50,8 +50,11 @@ void factorise(int* n, int* nz, const int* irn, const int* icn, double* a, int* 
                int* liw, int* ikeep, int* nsteps, int* maxfrt, int* iw1, int* icntl, double* cntl,
                int* info);
 /// factorise() with the method forced (kSparse still falls back to dense when it must).
+/// `ikeep` (MA27's, 3n ints; analyse() marks it): where given, a factorisation of the same
+/// pattern in the same a and iw arrays after a sparse one clears only the entries that one
+/// wrote instead of filling the whole n x n array with zeros.
 void factorise_with(Method method, int* n, int* nz, const int* irn, const int* icn, double* a,
-                    int* la, int* iw, int* liw, double* cntl, int* info);
+                    int* la, int* iw, int* liw, double* cntl, int* info, int* ikeep = nullptr);
 void solve(int* n, double* a, int* la, int* iw, int* liw, double* w, int* maxfrt, double* rhs,
            int* iw1, int* nsteps, int* icntl, double* cntl);
 }  // namespace dense_kkt_detail
