@@ -133,7 +133,10 @@ void bk_inertia(const double* T, int t, const int* ipiv, double tiny, int& neg, 
 // Bitset rows of the elimination graph.
 class Graph {
  public:
-  explicit Graph(int n) : words_((n + 63) / 64), bits_(static_cast<std::size_t>(n) * words_) {}
+  // Rows in `bits` (cleared and sized here: a buffer the caller keeps across calls).
+  Graph(int n, std::vector<std::uint64_t>& bits) : words_((n + 63) / 64), bits_(bits) {
+    bits_.assign(static_cast<std::size_t>(n) * words_, 0);
+  }
   std::uint64_t* row(int i) { return bits_.data() + static_cast<std::size_t>(i) * words_; }
   void set(int i, int j) { row(i)[j / 64] |= std::uint64_t{1} << (j % 64); }
   void clear(int i, int j) { row(i)[j / 64] &= ~(std::uint64_t{1} << (j % 64)); }
@@ -156,8 +159,20 @@ class Graph {
 
  private:
   int words_;
-  std::vector<std::uint64_t> bits_;
+  std::vector<std::uint64_t>& bits_;
 };
+
+// Per-thread work arrays of sparse_ldlt, kept across calls: Ipopt factorises at every iteration,
+// and these were allocated anew each time (the graph alone is order^2 / 8 bytes: 128 kB at order
+// 1000). The routines stay re-entrant: each thread has its own.
+struct SparseScratch {
+  std::vector<std::uint64_t> graph, merged;
+  std::vector<int> degree, rejected, head, next, prev;
+};
+SparseScratch& sparse_scratch() {
+  thread_local SparseScratch s;
+  return s;
+}
 
 // Right-looking LDL^T over the pattern with pivots chosen on the fly (see
 // dense_kkt.hpp); nodes it cannot pivot end in the dense tail. Returns false only on a LAPACK
@@ -166,7 +181,8 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
                  double* tail, double* work, int* iw, double u, int& neg, int& zero, bool zeroed) {
   scatter(order, nz, irn, icn, vals, f, zeroed);
   auto at = [&](int i, int j) -> double& { return f[sym(i, j, order)]; };
-  Graph g(order);
+  SparseScratch& scratch = sparse_scratch();
+  Graph g(order, scratch.graph);
   for (int e = 0; e < nz; ++e) {
     const int i = irn[e] - 1, j = icn[e] - 1;
     if (i == j || i < 0 || i >= order || j < 0 || j >= order || at(i, j) == 0.0) continue;
@@ -177,7 +193,16 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
   // moves); the search starts at a lower bound of the least degree. rejected[i]
   // == step: i failed this step's tests.
   const auto un = static_cast<std::size_t>(order);
-  std::vector<int> degree(un), rejected(un, -1), head(un + 1, -1), next(un, -1), prev(un, -1);
+  std::vector<int>& degree = scratch.degree;
+  std::vector<int>& rejected = scratch.rejected;
+  std::vector<int>& head = scratch.head;
+  std::vector<int>& next = scratch.next;
+  std::vector<int>& prev = scratch.prev;
+  degree.assign(un, 0);
+  rejected.assign(un, -1);
+  head.assign(un + 1, -1);
+  next.assign(un, -1);
+  prev.assign(un, -1);
   auto link = [&](int i) {
     const int d = degree[static_cast<std::size_t>(i)];
     const int h = head[static_cast<std::size_t>(d)];
@@ -200,7 +225,8 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
     min_degree = std::min(min_degree, degree[static_cast<std::size_t>(i)]);
   }
   for (int i = order - 1; i >= 0; --i) link(i);  // lowest index first within a bucket
-  std::vector<std::uint64_t> merged(static_cast<std::size_t>(g.words()));
+  std::vector<std::uint64_t>& merged = scratch.merged;
+  merged.assign(static_cast<std::size_t>(g.words()), 0);
   int* piv = iw + kHeader;
   int* off = piv + 2 * order;
   int* tail_ipiv = off + order + 1;

@@ -20,7 +20,8 @@
 //   are exactly zero, as in MUMPS).
 // - Dense: LAPACK's Bunch-Kaufman LDL^T (dsytrf/dsytrs) on the whole matrix, for dense patterns.
 // Inertia comes from the signs of the 1x1 pivots and the eigenvalue signs of the 2x2 ones. All
-// state lives in the arrays Ipopt passes (no globals), so the routines are re-entrant.
+// state lives in the arrays Ipopt passes and in per-thread work arrays (no shared globals), so
+// the routines are re-entrant.
 #pragma once
 
 namespace hetuav::nlp {
