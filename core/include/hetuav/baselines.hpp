@@ -31,9 +31,9 @@ struct DirectOptions {
   double mrt_common_fraction = 0.3;  ///< common share of the matched-filter start
   /// Threads the starts are spread over, the caller included (1: serial; same answer).
   int threads = 2;
-  /// Each UAV's total covariance sum_s w w^H as M^2 variables tied by quadratic equalities,
-  /// held by the rows its streams enter together (the same NLP, a sparser KKT system; see
-  /// S2dcOptions::total_covariance_blocks).
+  /// With M = 2, each UAV's total covariance sum_s w w^H as M^2 variables tied by quadratic
+  /// equalities, held by the rows its streams enter together (the same NLP, a sparser KKT
+  /// system; see S2dcOptions::total_covariance_blocks).
   bool total_covariances = true;
   void validate() const;
 };

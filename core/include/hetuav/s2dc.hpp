@@ -9,11 +9,12 @@
 //   concave function (quadratic-over-linear subtracted), so the row is a convex constraint.
 //   In the Cholesky form below every lower bound X(W) >= y is a concave constraint in L (X is a
 //   convex quadratic there), which Ipopt meets with Hessian shifts and short steps; on the
-//   expert-motion table the cone form is 10-40 % faster at N_K = 2, 4, 10 (docs/bench-precode.md).
+//   expert-motion table the cone form was 4-20 % faster at N_K = 2, 4, 10 and on paper-4uav
+//   (docs/bench-precode.md).
 // - PSD constraint, other M (and psd_form kCholesky): every stream matrix is given to Ipopt
-//   as its Cholesky factor W = L L^H, L
-//   complex M x M lower triangular with a real diagonal >= 0 (M^2 real variables; the entries
-//   above the diagonal and the diagonal's imaginary parts are fixed at 0), so W is PSD by
+//   as its Cholesky factor W = L L^H, L complex M x M lower triangular with a real diagonal
+//   >= 0 (M^2 real variables; the entries above the diagonal and the diagonal's imaginary
+//   parts are fixed at 0), so W is PSD by
 //   construction and any rank is reachable, for any M. The convex step in W becomes a smooth
 //   problem in L; the map L -> W is one to one on positive definite W, so the problem has no
 //   gauge directions (a full factor V has one: V Q for any unitary Q gives the same W, making
@@ -108,11 +109,11 @@ struct S2dcOptions {
   double polish_mu_init = 1e-4;
   /// How each convex step's PSD matrices are given to Ipopt (see the header comment).
   S2dcPsdForm psd_form = S2dcPsdForm::kAuto;
-  /// Each UAV's total covariance T_k = sum_s W_ks is M^2 more variables of every convex step
-  /// and of the polish (tied to the streams by M^2 equalities: linear in the cone form,
-  /// quadratic in the factor forms), and the rows where a UAV's streams enter together through
-  /// one channel (the interference it causes, what its Eves receive) hold T_k instead, where
-  /// that is smaller (precoding_common.hpp, NlpBuilder). The same problems with sparser KKT
+  /// With M = 2, each UAV's total covariance T_k = sum_s W_ks is M^2 more variables of every
+  /// convex step and of the polish (tied to the streams by M^2 equalities: linear in the cone
+  /// form, quadratic in the polish's vectors), and the rows where a UAV's streams enter together
+  /// through one channel (the interference it causes, what its Eves receive) hold T_k instead,
+  /// where that is smaller (precoding_common.hpp, NlpBuilder). The same problems with sparser KKT
   /// systems: per-iteration cost 13-30 % lower at N_K = 4..10 (docs/bench-precode.md).
   bool total_covariance_blocks = true;
   bool use_slnr_start = true;
