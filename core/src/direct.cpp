@@ -49,9 +49,7 @@ DirectModel build_direct(const PrecodingProblem& np, const Iterate& start, const
   // +log2 X gets y >= X/X0, -log2 X gets y <= X/X0.
   auto add_log = [&](QuadLogRow& row, const Affine& X, double sign) {
     const double x0 = X.value(start);
-    const int y = nb.slack(X, x0, x0, /*upper=*/sign < 0);
-    if (y >= 0) row.logs.emplace_back(y, sign);  // else X is the constant x0
-    row.constant += sign * std::log2(x0);
+    nb.add_log(row, X, x0, x0, /*upper=*/sign < 0, sign);
   };
   const int phi = nb.scalar(-nlp::kInf, nlp::kInf, ev.objective);
   for (int k = 0; k < K; ++k) {

@@ -446,6 +446,13 @@ int NlpBuilder::slack(const Affine& X, double xr, double start, bool upper) {
   return y;
 }
 
+void NlpBuilder::add_log(nlp::QuadLogRow& row, const Affine& X, double xr, double start, bool upper,
+                         double coef) {
+  const int y = slack(X, xr, start, upper);
+  if (y >= 0) row.logs.emplace_back(y, coef);
+  row.constant += coef * std::log2(xr);
+}
+
 void NlpBuilder::add_tangent(nlp::QuadLogRow& row, const Affine& X, double xl, double kappa) const {
   constexpr double kLn2 = std::numbers::ln2;
   row.constant += kappa * (std::log2(xl) - 1.0 / kLn2 + X.c0 / (xl * kLn2));

@@ -163,6 +163,10 @@ class NlpBuilder {
   /// constant xr, log2 X = log2 xr, and a slack would be pinned between its bound 1 and its row
   /// (an NLP without an interior, which Ipopt's restoration phase fails on).
   int slack(const Affine& X, double xr, double start, bool upper);
+  /// Adds coef * log2 X to a row as coef * (log2 y + log2 xr), y = slack(X, xr, start, upper);
+  /// where X is the constant xr (no slack) only coef * log2 xr. The one place that rule lives.
+  void add_log(nlp::QuadLogRow& row, const Affine& X, double xr, double start, bool upper,
+               double coef);
   /// Adds kappa * (tangent of log2 X at the point where X = xl) to a row.
   void add_tangent(nlp::QuadLogRow& row, const Affine& X, double xl, double kappa) const;
   /// Builds the NLP with `objective`, adding one power row sum tr(W) <= 1 per UAV; the blocks

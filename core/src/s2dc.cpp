@@ -63,10 +63,10 @@ Surrogate build_surrogate(const StepInputs& in) {
     if (n > 0) variable[uk][0] = in.common_on[uk];
   }
   NlpBuilder nb(np, variable, M, in.form, nullptr, in.totals);
-  // Slack for a concave log2 X (kept exactly): y <= X / X(W^l), started at 1.
-  auto log_slack = [&](const Affine& X) {
+  // -log2 X for a concave log2 X (kept exactly): a slack y <= X / X(W^l), started at 1.
+  auto minus_log = [&](QuadLogRow& row, const Affine& X) {
     const double xl = X.value(it);
-    return std::pair<int, double>(nb.slack(X, xl, xl, true), std::log2(xl));
+    nb.add_log(row, X, xl, xl, /*upper=*/true, -1.0);
   };
   auto tangent = [&](QuadLogRow& row, const Affine& X) {
     nb.add_tangent(row, X, X.value(it), 1.0);
@@ -74,11 +74,9 @@ Surrogate build_surrogate(const StepInputs& in) {
 
   // An Eve's rate bound: tangent(log2 U_e) - log2 X <= bound, X = Z_e (common) or Y_ej (private).
   auto eve_row = [&](int k, int e, const Affine& X, int bound) {
-    const auto [y, lx] = log_slack(X);
     QuadLogRow r;
     tangent(r, T.eve_U(k, e));
-    if (y >= 0) r.logs.emplace_back(y, -1.0);  // else X is the constant 2^lx
-    r.constant -= lx;
+    minus_log(r, X);
     r.linear.emplace_back(bound, -1.0);
     r.hi = 0.0;
     nb.row(std::move(r));
@@ -103,12 +101,10 @@ Surrogate build_surrogate(const StepInputs& in) {
       c = nb.scalar(0.0, nlp::kInf, c_start);
       if (!eves.empty()) tau = nb.scalar(0.0, nlp::kInf, tau_start);
       for (int i : served) {
-        const auto [yB, lB] = log_slack(T.gt_B(k, i));
         QuadLogRow r;
         r.linear.emplace_back(c, 1.0);
         if (tau >= 0) r.linear.emplace_back(tau, 1.0);
-        if (yB >= 0) r.logs.emplace_back(yB, -1.0);
-        r.constant -= lB;
+        minus_log(r, T.gt_B(k, i));
         tangent(r, T.gt_N(k, i));
         r.hi = 0.0;
         nb.row(std::move(r));
@@ -133,9 +129,7 @@ Surrogate build_surrogate(const StepInputs& in) {
           sigma = nb.scalar(0.0, nlp::kInf, sigma_start);
           for (int e : eves) eve_row(k, e, T.eve_Y(k, e, j), sigma);
         }
-        const auto [yN, lN] = log_slack(T.gt_N(k, i));
-        if (yN >= 0) obj.logs.emplace_back(yN, -1.0);
-        obj.constant -= lN;
+        minus_log(obj, T.gt_N(k, i));
         tangent(obj, T.gt_D(k, i, j));
         if (sigma >= 0) obj.linear.emplace_back(sigma, 1.0);
         s_start += ev.gts[static_cast<std::size_t>(i)].private_rate - sigma_start;
