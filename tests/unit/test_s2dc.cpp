@@ -691,17 +691,25 @@ TEST(S2dc, FlatRegionFallsBackToTheDirectNlpFromTheStarts) {
   EXPECT_EQ(d1.fallback_ipopt_iterations, 0);
 
   const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + 65);
-  hetuav::S2dcOptions off;
+  // The DC stages cut to one step without the polish: every answer then stays in the flat
+  // region its start sits in (with the full budget the DC paths on 65 have left F = 0 since
+  // d072011, and the test skipped), so the fallback is what reaches F > 0.
+  hetuav::S2dcOptions base;
+  base.max_iterations = 1;
+  base.probe_iterations = 1;
+  base.polish = false;
+  hetuav::S2dcOptions off = base;
   off.flat_fallback = false;
   hetuav::S2dcDiagnostics d_off;
   const auto r_off = hetuav::S2dcPrecoder(off).precode(p, nullptr, &d_off);
   EXPECT_EQ(d_off.fallback_ipopt_iterations, 0);
   RecordProperty("f_without_fallback", std::to_string(r_off.evaluation.objective));
   if (r_off.evaluation.objective > 0.0)
-    GTEST_SKIP() << "instance 65 is not flat in this build (F " << r_off.evaluation.objective
-                 << " without the fallback): the DC path differs, nothing to fall back from";
+    GTEST_SKIP() << "instance 65 is not flat after one DC step in this build (F "
+                 << r_off.evaluation.objective
+                 << " without the fallback): nothing to fall back from";
   hetuav::S2dcDiagnostics d;
-  const auto r = hetuav::S2dcPrecoder().precode(p, nullptr, &d);
+  const auto r = hetuav::S2dcPrecoder(base).precode(p, nullptr, &d);
   RecordProperty("f", std::to_string(r.evaluation.objective));
   EXPECT_GT(d.fallback_ipopt_iterations, 0);
   EXPECT_GT(r.evaluation.objective, 0.05);
@@ -712,13 +720,13 @@ TEST(S2dc, FlatRegionFallsBackToTheDirectNlpFromTheStarts) {
   EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6));
   EXPECT_TRUE(r.evaluation.power_ok(1e-9));
   // With the revival on the fallback still runs (it is decided on the starts' own answers).
-  hetuav::S2dcOptions rev;
+  hetuav::S2dcOptions rev = base;
   rev.revive_common_fraction = 0.05;
   EXPECT_GE(hetuav::S2dcPrecoder(rev).precode(p, nullptr).evaluation.objective,
             r.evaluation.objective);
   // A deadline inside the fallback (half-way between the end of the DC stages, timed without
   // the fallback, and the end of the fallback): status deadline, a feasible answer.
-  hetuav::S2dcOptions late;
+  hetuav::S2dcOptions late = base;
   late.deadline_ms = 0.5 * (r_off.solve_ms + r.solve_ms);
   const auto rd = hetuav::S2dcPrecoder(late).precode(p, nullptr);
   EXPECT_EQ(rd.status, hetuav::PrecodeStatus::kDeadline);
