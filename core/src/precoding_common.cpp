@@ -340,39 +340,6 @@ NlpBuilder::NlpBuilder(const PrecodingProblem& np, const std::vector<std::vector
       }
 }
 
-namespace {
-// The M^2 reals of a Hermitian T: T_00 .. T_(M-1)(M-1), then Re T_ij, Im T_ij for i > j
-// (column by column). selector(M, e) is the G with tr(G T) = real e of T; coefficients(G) the
-// coefficients of tr(G T) on the reals.
-CMat selector(int M, int e) {
-  CMat G = CMat::Zero(M, M);
-  if (e < M) {
-    G(e, e) = 1.0;
-    return G;
-  }
-  int at = M;
-  for (int j = 0; j < M; ++j)
-    for (int i = j + 1; i < M; ++i, at += 2)
-      if (e == at || e == at + 1) {
-        G(i, j) = e == at ? std::complex<double>(0.5, 0.0) : std::complex<double>(0.0, 0.5);
-        G(j, i) = std::conj(G(i, j));
-      }
-  return G;
-}
-
-std::vector<double> coefficients(const CMat& G) {
-  const auto M = static_cast<int>(G.rows());
-  std::vector<double> c;
-  for (int i = 0; i < M; ++i) c.push_back(G(i, i).real());
-  for (int j = 0; j < M; ++j)
-    for (int i = j + 1; i < M; ++i) {
-      c.push_back(2.0 * G(i, j).real());
-      c.push_back(2.0 * G(i, j).imag());
-    }
-  return c;
-}
-}  // namespace
-
 CMat NlpBuilder::in_block(int b, const CMat& G) const {
   const CMat& U = basis_[static_cast<std::size_t>(b)];
   return U.size() == 0 ? G : CMat(U.adjoint() * G * U);
@@ -403,7 +370,8 @@ void NlpBuilder::add_affine(nlp::QuadLogRow& row, const Affine& a, double scale)
     if (!uniform || count * block_reals() <= M * M + (variables - count) * block_reals()) continue;
     through_total[k] = true;
     const CMat G = (scale * first->coef) * (*first->h * first->h->adjoint());
-    const std::vector<double> c = coefficients(G);
+    std::vector<double> c(static_cast<std::size_t>(M * M));
+    nlp::trace_coefficients(G, c.data());
     for (std::size_t e = 0; e < c.size(); ++e)
       if (c[e] != 0.0) row.linear.emplace_back(total_[k] + static_cast<int>(e), c[e]);
     for (std::size_t s = 0; s < block_[k].size(); ++s) {  // minus the streams it lacks
@@ -478,15 +446,17 @@ std::unique_ptr<nlp::QuadLogNlp> NlpBuilder::build(nlp::QuadLogRow objective,
     CMat T = CMat::Zero(M, M);
     for (std::size_t s = 0; s < block_[k].size(); ++s)
       if (block_[k][s] >= 0) T += start[k][s] * start[k][s].adjoint();
+    std::vector<double> t0(static_cast<std::size_t>(M * M));
+    nlp::hermitian_reals(T, t0.data());
     for (int e = 0; e < M * M; ++e) {
-      const CMat G = selector(M, e);
+      const CMat G = nlp::real_selector(M, e);
       nlp::QuadLogRow t;
       t.linear.emplace_back(total_[k] + e, 1.0);
       for (int b : block_[k])
         if (b >= 0) t.quad.emplace_back(b, -in_block(b, G));
       t.lo = t.hi = 0.0;
       rows_.push_back(std::move(t));
-      scalars_[static_cast<std::size_t>(total_[k] + e)].start = (G * T).trace().real();
+      scalars_[static_cast<std::size_t>(total_[k] + e)].start = t0[static_cast<std::size_t>(e)];
     }
   }
   auto q = std::make_unique<nlp::QuadLogNlp>(M, columns_, blocks_,

@@ -14,12 +14,12 @@
 // - PSD constraint, other M (and psd_form kCholesky): every stream matrix is given to Ipopt
 //   as its Cholesky factor W = L L^H, L complex M x M lower triangular with a real diagonal
 //   >= 0 (M^2 real variables; the entries above the diagonal and the diagonal's imaginary
-//   parts are fixed at 0), so W is PSD by
-//   construction and any rank is reachable, for any M. The convex step in W becomes a smooth
-//   problem in L; the map L -> W is one to one on positive definite W, so the problem has no
-//   gauge directions (a full factor V has one: V Q for any unitary Q gives the same W, making
-//   every Hessian singular; `psd_form = kFactor` keeps that form for comparison: it needs
-//   about twice the Ipopt time for a lower F). Iterates are kept as canonical Cholesky factors.
+//   parts are fixed at 0), so W is PSD by construction and any rank is reachable, for any M. The
+//   convex step in W becomes a smooth problem in L; the map L -> W is one to one on positive
+//   definite W, so the problem has no gauge directions (a full factor V has one: V Q for any
+//   unitary Q gives the same W, making every Hessian singular; `psd_form = kFactor` keeps that form
+//   for comparison: it needs about twice the Ipopt time for a lower F). Iterates are kept as
+//   canonical Cholesky factors.
 // - DC: GT rates keep log(S + N) and replace log(N) by its tangent; Eve rates replace log(S + N)
 //   by its tangent and keep -log(N). Each concave log(affine) gets a slack y <= affine(W), y >= 1.
 // - Epigraph: phi <= Sc_k / |I_k| + Rp_i^lb - sigma_ki for every served GT, c_k <= Rc_i^lb -

@@ -47,6 +47,22 @@ namespace {
 constexpr int kWorkPerRow = 64;  // dsytrf block size bound
 constexpr int kHeader = 5;
 constexpr int kDenseMethod = 0, kSparseMethod = 1;
+
+// Where the sparse factorisation keeps its steps in iw (the storage comment above): per step its
+// pivot nodes, the offsets of each step's node list, the tail's Bunch-Kaufman pivots, the lists.
+// Int is int (writing them) or const int (reading them back).
+template <class Int>
+struct SparseSteps {
+  Int* piv;
+  Int* off;
+  Int* tail_ipiv;
+  Int* list;
+  SparseSteps(Int* iw, int order)
+      : piv(iw + kHeader),
+        off(piv + 2 * order),
+        tail_ipiv(off + order + 1),
+        list(tail_ipiv + order) {}
+};
 /// MA27's pivot threshold u when Ipopt passes none (Ipopt's default
 /// ma27_pivtol).
 constexpr double kDefaultPivotThreshold = 1e-8;
@@ -227,10 +243,11 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
   for (int i = order - 1; i >= 0; --i) link(i);  // lowest index first within a bucket
   std::vector<std::uint64_t>& merged = scratch.merged;
   merged.assign(static_cast<std::size_t>(g.words()), 0);
-  int* piv = iw + kHeader;
-  int* off = piv + 2 * order;
-  int* tail_ipiv = off + order + 1;
-  int* list = tail_ipiv + order;
+  const SparseSteps<int> layout(iw, order);
+  int* piv = layout.piv;
+  int* off = layout.off;
+  int* tail_ipiv = layout.tail_ipiv;
+  int* list = layout.list;
   double* lp = work;
   double* lq = work + order;
   off[0] = 0;
@@ -404,9 +421,10 @@ bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double
 // fill (8 MB per factorisation at order 1000, 8 % of an expert-motion scale-8 run).
 void zero_touched(double* f, const int* iw, int order) {
   const int steps = iw[3];
-  const int* piv = iw + kHeader;
-  const int* off = piv + 2 * order;
-  const int* list = off + order + 1 + order;  // after the tail's pivots
+  const SparseSteps<const int> layout(iw, order);
+  const int* piv = layout.piv;
+  const int* off = layout.off;
+  const int* list = layout.list;
   auto at = [&](int i, int j) -> double& { return f[sym(i, j, order)]; };
   for (int t = 0; t < steps; ++t) {
     const int p = piv[2 * t], q = piv[2 * t + 1];
@@ -538,10 +556,11 @@ void solve(int* n, double* a, int*, int* iw, int*, double* w, int*, double* rhs,
   const double* f = a + iw[0];
   if (iw[2] == kSparseMethod) {
     const int steps = iw[3];
-    const int* piv = iw + kHeader;
-    const int* off = piv + 2 * order;
-    const int* tail_ipiv = off + order + 1;
-    const int* list = tail_ipiv + order;
+    const SparseSteps<const int> layout(iw, order);
+    const int* piv = layout.piv;
+    const int* off = layout.off;
+    const int* tail_ipiv = layout.tail_ipiv;
+    const int* list = layout.list;
     const double* tail = f + static_cast<std::size_t>(order) * order;
     auto at = [&](int i, int j) { return f[sym(i, j, order)]; };
     for (int t = 0; t < steps; ++t) {  // L^-1

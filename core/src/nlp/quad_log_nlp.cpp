@@ -74,19 +74,47 @@ QuadLogNlp::QuadLogNlp(int antennas, int columns, int blocks, int scalars, Block
   }
 }
 
-void QuadLogNlp::hermitian_coefs(const CMat& G, double* coef) {
-  // tr(G W) = G_00 W_00 + G_11 W_11 + 2 Re(conj(G_10) W_10) (G, W Hermitian).
-  coef[0] = G(0, 0).real();
-  coef[1] = G(1, 1).real();
-  coef[2] = 2.0 * G(1, 0).real();
-  coef[3] = 2.0 * G(1, 0).imag();
+void hermitian_reals(const CMat& W, double* out) {
+  const auto M = static_cast<int>(W.rows());
+  for (int i = 0; i < M; ++i) *out++ = W(i, i).real();
+  for (int j = 0; j < M; ++j)
+    for (int i = j + 1; i < M; ++i) {
+      *out++ = W(i, j).real();
+      *out++ = W(i, j).imag();
+    }
+}
+
+void trace_coefficients(const CMat& G, double* out) {
+  const auto M = static_cast<int>(G.rows());
+  for (int i = 0; i < M; ++i) *out++ = G(i, i).real();
+  for (int j = 0; j < M; ++j)
+    for (int i = j + 1; i < M; ++i) {
+      *out++ = 2.0 * G(i, j).real();
+      *out++ = 2.0 * G(i, j).imag();
+    }
+}
+
+CMat real_selector(int M, int e) {
+  CMat G = CMat::Zero(M, M);
+  if (e < M) {
+    G(e, e) = 1.0;
+    return G;
+  }
+  int at = M;
+  for (int j = 0; j < M; ++j)
+    for (int i = j + 1; i < M; ++i, at += 2)
+      if (e == at || e == at + 1) {
+        G(i, j) = e == at ? std::complex<double>(0.5, 0.0) : std::complex<double>(0.0, 0.5);
+        G(j, i) = std::conj(G(i, j));
+      }
+  return G;
 }
 
 double QuadLogNlp::linear_quad(const QuadLogRow& row, const double* x) const {
   double v = 0.0;
   double c[4];
   for (const auto& [b, G] : row.quad) {
-    hermitian_coefs(G, c);
+    trace_coefficients(G, c);
     const double* w = x + block_offset(b);
     v += c[0] * w[0] + c[1] * w[1] + c[2] * w[2] + c[3] * w[3];
   }
@@ -198,12 +226,7 @@ void QuadLogNlp::set_start(const std::vector<CMat>& blocks, const std::vector<do
   for (int b = 0; b < blocks_; ++b) {
     const CMat& V = blocks[static_cast<std::size_t>(b)];
     if (form_ == BlockForm::kHermitian) {
-      const CMat W = V * V.adjoint();
-      double* w = x0_.data() + block_offset(b);
-      w[0] = W(0, 0).real();
-      w[1] = W(1, 1).real();
-      w[2] = W(1, 0).real();
-      w[3] = W(1, 0).imag();
+      hermitian_reals(V * V.adjoint(), x0_.data() + block_offset(b));
       continue;
     }
     for (int c = 0; c < C_; ++c)
@@ -312,15 +335,13 @@ void QuadLogNlp::start(double* x0) const { std::copy(x0_.begin(), x0_.end(), x0)
 
 void QuadLogNlp::row_gradient_dense(const QuadLogRow& row, const double* x, double* out) const {
   std::fill(out, out + n_, 0.0);
-  if (form_ == BlockForm::kHermitian) {
-    for (const auto& [b, G] : row.quad) {
-      double c[4];
-      hermitian_coefs(G, c);
-      for (int j = 0; j < 4; ++j) out[block_offset(b) + j] += c[j];
-    }
-  }
   for (const auto& [b, G] : row.quad) {
-    if (form_ == BlockForm::kHermitian) break;
+    if (form_ == BlockForm::kHermitian) {  // linear in W
+      double c[4];
+      trace_coefficients(G, c);
+      for (int j = 0; j < 4; ++j) out[block_offset(b) + j] += c[j];
+      continue;
+    }
     const CMat GV = 2.0 * (G * block_value(x, b));
     for (int c = 0; c < C_; ++c)
       for (int m = 0; m < M_; ++m) {
@@ -357,7 +378,7 @@ void QuadLogNlp::jac_values(const double* x, double* values) {
     int at = row_jac_begin_[r];
     for (const auto& [b, G] : row.quad) {
       if (hermitian) {
-        hermitian_coefs(G, values + at);
+        trace_coefficients(G, values + at);
         at += block_size_;
         continue;
       }
@@ -392,9 +413,10 @@ void QuadLogNlp::hess_structure(std::vector<int>& rows, std::vector<int>& cols) 
 
 void QuadLogNlp::hess_values(const double* x, double sigma, const double* lambda, double* values) {
   if (form_ == BlockForm::kHermitian) {  // every row is linear in W but its cone row
+    const int triangle = block_size_ * (block_size_ + 1) / 2;  // each block's Hessian entries
     for (int b = 0; b < blocks_; ++b)
       cone_hessian(x + block_offset(b), lambda[rows_.size() + static_cast<std::size_t>(b)],
-                   values + b * 10);
+                   values + b * triangle);
     log_hessian(x, sigma, lambda, values);
     return;
   }

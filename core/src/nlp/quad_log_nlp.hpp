@@ -47,6 +47,16 @@ enum class BlockForm {
   kHermitian,  ///< M = 2: W itself (4 reals) with the concave cone row psd(W) >= 0
 };
 
+/// The M^2 reals of a Hermitian M x M matrix, the layout of the Hermitian form's blocks and of
+/// NlpBuilder's total covariances: the diagonal, then Re and Im of each entry below it, column
+/// by column (M = 2: W_00, W_11, Re W_10, Im W_10).
+void hermitian_reals(const CMat& W, double* out);
+/// The coefficients of tr(G W) on hermitian_reals(W), G Hermitian: G_ii, then 2 Re G_ij and
+/// 2 Im G_ij (i > j), as tr(G W) = sum_i G_ii W_ii + sum_{i>j} 2 Re(conj(G_ij) W_ij).
+void trace_coefficients(const CMat& G, double* out);
+/// The Hermitian G with tr(G W) = hermitian_reals(W)[e].
+CMat real_selector(int M, int e);
+
 struct QuadLogRow {
   double constant = 0.0;
   std::vector<std::pair<int, CMat>> quad;      ///< (block, G) with G Hermitian M x M
@@ -97,7 +107,6 @@ class QuadLogNlp final : public SmoothNlp {
   double cached_row_value(const QuadLogRow& row, const double* x) const;
   // kHermitian: tr(G W) = sum coef * x over the block's 4 reals; the cone row's value,
   // gradient and (lower triangle of the) Hessian.
-  static void hermitian_coefs(const CMat& G, double* coef);
   double linear_quad(const QuadLogRow& row, const double* x) const;
   static double cone_value(const double* w);
   static void cone_gradient(const double* w, double* grad);
