@@ -216,6 +216,12 @@ int main(int argc, char** argv) {
       "penalty_max, relaxed_phase, "
       "tolerance, cold_retry_iterations, polish_candidates, common_finalist, "
       "revive_common_fraction, flat_fallback, flat_fallback_iterations)");
+  std::string s2dc_b_overrides;
+  app.add_option("--s2dc-b", s2dc_b_overrides,
+                 "Option overrides (as --s2dc) of a second S2DC, the method s2dc_b: an A/B "
+                 "comparison. Methods run slot by slot in turn (the machine's speed drift hits "
+                 "both alike) and the table is followed by the median per-slot time ratio "
+                 "s2dc_b / s2dc");
   int population = 0;
   app.add_option("--population", population,
                  "Instead of the scenario table: S2DC against the direct NLP and the matched "
@@ -237,13 +243,15 @@ int main(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
 
   const auto method_list = split(methods);
-  S2dcOptions s2dc_options;
+  S2dcOptions s2dc_options, s2dc_b_options;
   try {
     s2dc_options = parse_s2dc_overrides(s2dc_overrides);
+    s2dc_b_options = parse_s2dc_overrides(s2dc_b_overrides);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "hetuav-bench: --s2dc: %s\n", e.what());
+    std::fprintf(stderr, "hetuav-bench: --s2dc / --s2dc-b: %s\n", e.what());
     return 2;
   }
+  std::vector<std::string> ab_lines;
   if (population > 0) return run_population(population, population_first, s2dc_options, trace);
   std::printf(
       "# precode benchmark: %d slot(s) per scenario, seed %llu, %s motion, %s, median ms per "
@@ -278,41 +286,69 @@ int main(int argc, char** argv) {
     } else {
       std::printf(" - | - |");
     }
-    double s2dc_ms = 0.0;
-    for (const auto& m : method_list) {
+    // Slot by slot, every method in turn (each keeps its own previous answer for --warm): a
+    // drift of the machine's speed hits every method alike.
+    struct MethodRun {
       std::vector<double> ms;
       double fsum = 0.0, isum = 0.0;
       Precoders previous;
-      const PrecodingProblem* previous_problem = nullptr;
-      for (const auto& p : problems) {
+    };
+    std::vector<MethodRun> runs(method_list.size());
+    for (std::size_t t = 0; t < problems.size(); ++t) {
+      const PrecodingProblem& p = problems[t];
+      for (std::size_t k = 0; k < method_list.size(); ++k) {
+        // Odd slots run the methods in reverse order (no method always runs first).
+        const std::size_t mi = t % 2 == 0 ? k : method_list.size() - 1 - k;
+        const std::string& m = method_list[mi];
+        MethodRun& run = runs[mi];
         Precoders w;
         const Precoders* ws = nullptr;
-        if (warm && previous_problem) {
-          w = carry_over(p, previous_problem->served, previous);
+        if (warm && t > 0) {
+          w = carry_over(p, problems[t - 1].served, run.previous);
           ws = &w;
         }
-        std::unique_ptr<Precoder> pre =
-            m == "s2dc" ? std::make_unique<S2dcPrecoder>(s2dc_options) : make_precoder(m, {});
+        std::unique_ptr<Precoder> pre;
+        if (m == "s2dc") {
+          pre = std::make_unique<S2dcPrecoder>(s2dc_options);
+        } else if (m == "s2dc_b") {
+          pre = std::make_unique<S2dcPrecoder>(s2dc_b_options);
+        } else {
+          pre = make_precoder(m, {});
+        }
         S2dcDiagnostics diag;
         auto* s2dc = trace ? dynamic_cast<S2dcPrecoder*>(pre.get()) : nullptr;
         const auto t0 = std::chrono::steady_clock::now();
         const auto rep = s2dc ? s2dc->precode(p, ws, &diag) : pre->precode(p, ws);
-        if (s2dc) print_trace(stderr, name, p, rep, diag);
-        ms.push_back(
+        if (s2dc) print_trace(stderr, name + (m == "s2dc_b" ? " (s2dc_b)" : ""), p, rep, diag);
+        run.ms.push_back(
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
                 .count());
-        fsum += rep.evaluation.objective;
-        isum += rep.iterations;
-        previous = rep.precoders;
-        previous_problem = &p;
+        run.fsum += rep.evaluation.objective;
+        run.isum += rep.iterations;
+        run.previous = rep.precoders;
       }
+    }
+    double s2dc_ms = 0.0;
+    const double n = problems.empty() ? 1.0 : static_cast<double>(problems.size());
+    for (std::size_t mi = 0; mi < method_list.size(); ++mi) {
+      std::vector<double> ms = runs[mi].ms;
       const double med = median(ms);
-      if (m == "s2dc") s2dc_ms = med;
+      if (method_list[mi] == "s2dc") s2dc_ms = med;
       std::sort(ms.begin(), ms.end());
       const double p90 = ms.empty() ? 0.0 : ms[std::min(ms.size() - 1, (ms.size() * 9) / 10)];
-      const double n = problems.empty() ? 1.0 : static_cast<double>(problems.size());
-      std::printf(" %.1f / %.1f / %.1f | %.3f |", med, p90, isum / n, fsum / n);
-      std::fflush(stdout);
+      std::printf(" %.1f / %.1f / %.1f | %.3f |", med, p90, runs[mi].isum / n, runs[mi].fsum / n);
+    }
+    const auto a = std::find(method_list.begin(), method_list.end(), "s2dc");
+    const auto b = std::find(method_list.begin(), method_list.end(), "s2dc_b");
+    if (a != method_list.end() && b != method_list.end()) {
+      const MethodRun& ra = runs[static_cast<std::size_t>(a - method_list.begin())];
+      const MethodRun& rb = runs[static_cast<std::size_t>(b - method_list.begin())];
+      std::vector<double> ratio;
+      for (std::size_t t = 0; t < ra.ms.size(); ++t) ratio.push_back(rb.ms[t] / ra.ms[t]);
+      ab_lines.push_back(name + ": s2dc_b / s2dc per-slot time, median " +
+                         std::to_string(median(ratio)) + " over " + std::to_string(ratio.size()) +
+                         " slots; mean F " + std::to_string(ra.fsum / n) + " vs " +
+                         std::to_string(rb.fsum / n));
     }
     if (paper != kPaperS2dcMs.end() && s2dc_ms > 0.0) {
       std::printf(" %.3f |\n", s2dc_ms / paper->second);
@@ -320,5 +356,6 @@ int main(int argc, char** argv) {
       std::printf(" - |\n");
     }
   }
+  for (const auto& line : ab_lines) std::printf("%s\n", line.c_str());
   return 0;
 }
