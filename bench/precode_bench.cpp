@@ -16,6 +16,7 @@
 #include <map>
 #include <memory>
 #include <sstream>
+#include <tuple>
 
 #include "hetuav/baselines.hpp"
 #include "hetuav/environment.hpp"
@@ -99,6 +100,8 @@ S2dcOptions parse_s2dc_overrides(const std::string& text) {
       o.trial_max_iterations = static_cast<int>(v);
     else if (key == "total_covariance_blocks")
       o.total_covariance_blocks = v != 0.0;
+    else if (key == "convex_hessian")
+      o.convex_hessian = v != 0.0;
     else if (key == "psd_form")  // 0: kFactor, 1: kCholesky, 2: kAuto (the default)
       o.psd_form = v == 0.0   ? hetuav::S2dcPsdForm::kFactor
                    : v == 1.0 ? hetuav::S2dcPsdForm::kCholesky
@@ -209,7 +212,7 @@ int main(int argc, char** argv) {
       "--s2dc", s2dc_overrides,
       "S2DC option overrides, KEY=VALUE,... (max_iterations, probe_iterations, finalists, "
       "threads, ipopt_max_iterations, ipopt_tolerance, ipopt_relative_tolerance, ipopt_mu_init, "
-      "ipopt_warm_duals, ipopt_warm_mu_init, psd_form, total_covariance_blocks, "
+      "ipopt_warm_duals, ipopt_warm_mu_init, psd_form, total_covariance_blocks, convex_hessian, "
       "trial_max_iterations, polish, "
       "polish_max_iterations, "
       "polish_warm_start, polish_mu_init, extrapolate, penalty_initial, penalty_growth, "
@@ -244,12 +247,14 @@ int main(int argc, char** argv) {
 
   const auto method_list = split(methods);
   S2dcOptions s2dc_options, s2dc_b_options;
-  try {
-    s2dc_options = parse_s2dc_overrides(s2dc_overrides);
-    s2dc_b_options = parse_s2dc_overrides(s2dc_b_overrides);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "hetuav-bench: --s2dc / --s2dc-b: %s\n", e.what());
-    return 2;
+  for (auto [flag, text, options] : {std::tuple{"--s2dc", &s2dc_overrides, &s2dc_options},
+                                     std::tuple{"--s2dc-b", &s2dc_b_overrides, &s2dc_b_options}}) {
+    try {
+      *options = parse_s2dc_overrides(*text);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "hetuav-bench: %s: %s\n", flag, e.what());
+      return 2;
+    }
   }
   std::vector<std::string> ab_lines;
   if (population > 0) return run_population(population, population_first, s2dc_options, trace);

@@ -35,6 +35,9 @@ if(TARGET hetuav-bench)
   add_test(NAME bench.bad_s2dc_option_fails COMMAND hetuav-bench --s2dc no_such_option=1)
   set_tests_properties(bench.bad_s2dc_option_fails PROPERTIES
     PASS_REGULAR_EXPRESSION "--s2dc: unknown option 'no_such_option'")
+  add_test(NAME bench.bad_s2dc_b_option_fails COMMAND hetuav-bench --s2dc-b no_such_option=1)
+  set_tests_properties(bench.bad_s2dc_b_option_fails PROPERTIES
+    PASS_REGULAR_EXPRESSION "--s2dc-b: unknown option 'no_such_option'")
   add_test(NAME bench.bad_s2dc_value_fails COMMAND hetuav-bench --s2dc max_iterations=ten)
   set_tests_properties(bench.bad_s2dc_value_fails PROPERTIES
     PASS_REGULAR_EXPRESSION "--s2dc: 'max_iterations' needs a number, got 'ten'")

@@ -41,7 +41,8 @@ struct StepInputs {
   std::vector<bool> common_on;             // per UAV
   std::vector<std::vector<bool>> priv_on;  // per UAV, per served GT
   nlp::BlockForm form = nlp::BlockForm::kFactor;
-  bool totals = true;  // S2dcOptions::total_covariance_blocks
+  bool totals = true;          // S2dcOptions::total_covariance_blocks
+  bool convex_hessian = true;  // S2dcOptions::convex_hessian (kHermitian only)
 };
 
 // The convex surrogate of one DC step at the iterate W^l (see s2dc.hpp for the formulation).
@@ -163,6 +164,7 @@ Surrogate build_surrogate(const StepInputs& in) {
   Surrogate sg;
   sg.block = nb.blocks();
   sg.nlp = nb.build(std::move(f), it);
+  sg.nlp->set_convex_hessian(in.convex_hessian && in.form == nlp::BlockForm::kHermitian);
   // phi starts at its tight value (scalar 0).
   std::vector<double> x0(static_cast<std::size_t>(sg.nlp->n()));
   sg.nlp->start(x0.data());
@@ -398,7 +400,8 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
       reviving = false;
       --l;
     };
-    StepInputs in{&np, &from, &from_ev, mu, {}, {}, form, o.total_covariance_blocks};
+    StepInputs in{
+        &np, &from, &from_ev, mu, {}, {}, form, o.total_covariance_blocks, o.convex_hessian};
     for (std::size_t k = 0; k < it.size(); ++k) {
       in.common_on.push_back(!np.served[k].empty() && from[k][0].squaredNorm() > 0.0);
       std::vector<bool> on;

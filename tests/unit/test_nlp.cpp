@@ -210,6 +210,77 @@ TEST(QuadLogNlp, HermitianConeRowIsConcaveAndExactOnThePsdCone) {
   EXPECT_THROW(QuadLogNlp(3, 3, 1, 0, hetuav::nlp::BlockForm::kHermitian), std::invalid_argument);
 }
 
+// The sign-safe Hessian of a convex problem (set_convex_hessian): with multipliers of any sign
+// the Lagrangian's Hessian is positive semidefinite (where the exact one is not), and with the
+// signs a convex problem's multipliers have at its solution (lambda_r c <= 0 for every log term
+// c log2 y of row r, lambda <= 0 for the concave cone rows) it is the exact Hessian.
+TEST(QuadLogNlp, ConvexHessianIsPsdAndExactForRightSignedMultipliers) {
+  hetuav::Rng rng(45);
+  const int B = 2, S = 4;
+  auto build = [&](bool convex) {
+    QuadLogNlp q(2, 2, B, S, hetuav::nlp::BlockForm::kHermitian);
+    QuadLogRow f;  // minimise: linear parts and a convex -log term
+    f.quad.emplace_back(0, CMat::Identity(2, 2));
+    f.linear.emplace_back(0, -1.0);
+    f.logs.emplace_back(3, -0.8);
+    q.set_objective(f);
+    for (int r = 0; r < 4; ++r) {
+      QuadLogRow row;
+      row.quad.emplace_back(r % B, CMat::Identity(2, 2) * (0.5 + r));
+      row.linear.emplace_back(r % S, 1.0);
+      // One sign of log coefficient per row: rows 0 and 2 concave (+log), rows 1 and 3 convex.
+      const double sign = r % 2 == 0 ? 1.0 : -1.0;
+      row.logs.emplace_back(1, sign * (0.5 + r));
+      row.logs.emplace_back(2, sign * 0.7);
+      q.add_row(row);
+    }
+    q.finalize();
+    q.set_convex_hessian(convex);
+    return q;
+  };
+  QuadLogNlp exact = build(false), safe = build(true);
+  const int n = exact.n(), m = exact.m();
+  ASSERT_EQ(m, 4 + B);
+  std::vector<int> hr, hc;
+  exact.hess_structure(hr, hc);
+  auto dense = [&](QuadLogNlp& q, const std::vector<double>& x, const std::vector<double>& l) {
+    std::vector<double> hv(hr.size());
+    q.hess_values(x.data(), 0.9, l.data(), hv.data());
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(n, n);
+    for (std::size_t e = 0; e < hr.size(); ++e) {
+      H(hr[e], hc[e]) += hv[e];
+      if (hr[e] != hc[e]) H(hc[e], hr[e]) += hv[e];
+    }
+    return H;
+  };
+  auto lowest = [](const Eigen::MatrixXd& H) {
+    return Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(H).eigenvalues()[0];
+  };
+  int exact_indefinite = 0;
+  for (int trial = 0; trial < 100; ++trial) {
+    std::vector<double> x(static_cast<std::size_t>(n));
+    for (auto& v : x) v = rng.normal();
+    for (int b = 0; b < B; ++b)
+      for (int d = 0; d < 2; ++d) x[static_cast<std::size_t>(4 * b + d)] = 0.2 + rng.uniform();
+    for (int s = 0; s < S; ++s)
+      x[static_cast<std::size_t>(exact.scalar_index(s))] = 0.3 + rng.uniform();
+    std::vector<double> mixed(static_cast<std::size_t>(m)), right(static_cast<std::size_t>(m));
+    for (int r = 0; r < m; ++r) {
+      mixed[static_cast<std::size_t>(r)] = 2.0 * rng.normal();
+      const double size = std::abs(mixed[static_cast<std::size_t>(r)]);
+      // Concave rows (+log, the cone rows) take lambda <= 0, convex rows (-log) lambda >= 0.
+      right[static_cast<std::size_t>(r)] = r < 4 && r % 2 == 1 ? size : -size;
+    }
+    const Eigen::MatrixXd Hm = dense(safe, x, mixed);
+    EXPECT_GE(lowest(Hm), -1e-10 * std::max(1.0, Hm.norm())) << "trial " << trial;
+    if (lowest(dense(exact, x, mixed)) < -1e-6) ++exact_indefinite;
+    const Eigen::MatrixXd He = dense(exact, x, right), Hs = dense(safe, x, right);
+    EXPECT_LE((He - Hs).norm(), 1e-12 * std::max(1.0, He.norm())) << "trial " << trial;
+    EXPECT_GE(lowest(He), -1e-10 * std::max(1.0, He.norm())) << "trial " << trial;
+  }
+  EXPECT_GT(exact_indefinite, 50) << "mixed signs should make the exact Hessian indefinite";
+}
+
 // min tr(G W) over PSD W with tr W = 1 is lambda_min(G) (closed form), at W = u u^H.
 constexpr double kEigTol = 1e-6;
 

@@ -116,6 +116,18 @@ struct S2dcOptions {
   /// where that is smaller (precoding_common.hpp, NlpBuilder). The same problems with sparser KKT
   /// systems: per-iteration cost 13-30 % lower at N_K = 4..10 (docs/bench-precode.md).
   bool total_covariance_blocks = true;
+  /// Cone form (M = 2): each convex step's Lagrangian Hessian is given to Ipopt with every
+  /// row's multiplier clipped to the sign under which its curvature is positive semidefinite
+  /// (exact where the multipliers have those signs, as a convex problem's do at its solution;
+  /// nlp::QuadLogNlp::set_convex_hessian). With the exact Hessian, Ipopt's multipliers of the
+  /// log rows often start with the wrong sign, the convex step's Hessian is then indefinite
+  /// and Ipopt shifts it (up to 1e6, then steps of 1e-3): 29 % of the DC steps' iterations on
+  /// 6 paper-4uav slots, 0.6 % with this on. Measured A/B (`hetuav-bench --s2dc-b`, 20 slots):
+  /// expert motion, seeds 30 and 40, per-slot time -0..-10 % and mean F equal or higher (up to
+  /// +10 % on paper-4uav and scale-2, seed 40); the warm-started paper-4uav episode -16 %; with
+  /// few GTs (random motion, seed 30) scale-2 +20 %; issue 3's population F sum 1125.68 ->
+  /// 1124.54 (3 instances up, 3 down).
+  bool convex_hessian = true;
   bool use_slnr_start = true;
   bool use_mrt_starts = true;
   int ipopt_max_iterations = 60;  ///< per convex step (a step that needs more is discarded)

@@ -414,9 +414,11 @@ void QuadLogNlp::hess_structure(std::vector<int>& rows, std::vector<int>& cols) 
 void QuadLogNlp::hess_values(const double* x, double sigma, const double* lambda, double* values) {
   if (form_ == BlockForm::kHermitian) {  // every row is linear in W but its cone row
     const int triangle = block_size_ * (block_size_ + 1) / 2;  // each block's Hessian entries
-    for (int b = 0; b < blocks_; ++b)
-      cone_hessian(x + block_offset(b), lambda[rows_.size() + static_cast<std::size_t>(b)],
+    for (int b = 0; b < blocks_; ++b) {
+      const double l = lambda[rows_.size() + static_cast<std::size_t>(b)];
+      cone_hessian(x + block_offset(b), convex_hessian_ ? std::min(l, 0.0) : l,
                    values + b * triangle);
+    }
     log_hessian(x, sigma, lambda, values);
     return;
   }
@@ -452,7 +454,9 @@ void QuadLogNlp::log_hessian(const double* x, double sigma, const double* lambda
   std::vector<double> logc(static_cast<std::size_t>(scalars_), 0.0);
   for (auto [v, c] : objective_.logs) logc[static_cast<std::size_t>(v)] += sigma * c;
   for (std::size_t r = 0; r < rows_.size(); ++r)
-    for (auto [v, c] : rows_[r].logs) logc[static_cast<std::size_t>(v)] += lambda[r] * c;
+    for (auto [v, c] : rows_[r].logs)
+      logc[static_cast<std::size_t>(v)] +=
+          convex_hessian_ ? std::min(lambda[r] * c, 0.0) : lambda[r] * c;
   for (int v : log_vars_) {
     const double y = x[scalar_index(v)];
     values[log_hess_pos_[static_cast<std::size_t>(v)]] =
