@@ -10,7 +10,9 @@
 //   In the Cholesky form below every lower bound X(W) >= y is a concave constraint in L (X is a
 //   convex quadratic there), which Ipopt meets with Hessian shifts and short steps; on the
 //   expert-motion table the cone form was 4-20 % faster at N_K = 2, 4, 10 and on paper-4uav
-//   (docs/bench-precode.md).
+//   (docs/bench-precode.md). Its Lagrangian Hessian reaches Ipopt sign-safe (convex_hessian):
+//   each row's multiplier clipped to the sign that makes the row's curvature PSD, so Ipopt's
+//   wrong-signed multipliers while it iterates do not make the convex step look nonconvex.
 // - PSD constraint, other M (and psd_form kCholesky): every stream matrix is given to Ipopt
 //   as its Cholesky factor W = L L^H, L complex M x M lower triangular with a real diagonal
 //   >= 0 (M^2 real variables; the entries above the diagonal and the diagonal's imaginary
