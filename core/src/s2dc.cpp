@@ -511,9 +511,12 @@ StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& 
     out.trace.penalised_after.push_back(after);
     double best_after = after;
     if (o.extrapolate) {
-      // Accelerated MM: the DC step moves each factor by D = V^{l+1} - V^l; try V^l + t D for
-      // t = 2, 4, 8, ... (factors keep W PSD; power projected) while the true penalised
-      // objective improves and the common-secrecy constraint holds.
+      // Accelerated MM: the DC step moves each factor by D = V^{l+1} - V^l; try V^l + 2 D, then
+      // each further trial multiplies the last accepted move by the next t = 4, 8, ..., 64 (so
+      // V^l + 8 D, 64 D, 1024 D, ...: a geometric search), while the true penalised objective
+      // improves and the common-secrecy constraint holds (factors keep W PSD; power projected).
+      // Doubling the move itself (2, 4, 8, ... D) and a 1.5 D trial after a failed 2 D were
+      // measured (docs/bench-precode.md): 7-8 % more Ipopt iterations, F within path noise.
       for (double t = 2.0; t <= 64.0; t *= 2.0) {
         Iterate cand = from;
         for (std::size_t k = 0; k < it.size(); ++k) {

@@ -40,8 +40,8 @@
 //   stall with a rank-one residual above target, then mu0, growing geometrically
 //   (mu <- min(growth * mu, mu_max)) after every step.
 // - Acceleration: tangent steps shrink Eve leakage by a bounded factor per step, so plain DC
-//   creeps; after each step the move is extrapolated (factor 2..64) while the true penalised
-//   objective improves.
+//   creeps; after each step the move is extrapolated (factors 2, 8, 64, ... of it) while the
+//   true penalised objective improves.
 // - Stages: every start gets `probe_iterations` DC iterations, the `finalists` most promising
 //   continue to `max_iterations` (starts that converged in the probe or met another finalist's
 //   iterate there are skipped), then (optionally) the exact direct NLP polishes the best
@@ -77,8 +77,9 @@ struct S2dcOptions {
   bool relaxed_phase = true;
   std::optional<double> deadline_ms;  ///< wall-clock budget from the call; none by default
   double mrt_common_fraction = 0.3;   ///< common-stream share of the matched-filter start
-  /// After each accepted DC step V -> V + D, also try V + t D (t = 2, 4, ..., 64) and keep the
-  /// best true penalised objective (accelerated MM: monotonicity is kept, steps are fewer).
+  /// After each accepted DC step V -> V + D, also try V + 2 D, then V + 8 D, 64 D, ... (each
+  /// trial multiplies the last accepted move by the next of 4, 8, ..., 64) while the true
+  /// penalised objective improves (accelerated MM: monotonicity is kept, steps are fewer).
   bool extrapolate = true;
   /// DC iterations every start gets before only the finalists continue.
   int probe_iterations = 3;
