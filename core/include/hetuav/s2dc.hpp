@@ -124,7 +124,7 @@ struct S2dcOptions {
   /// (exact where the multipliers have those signs, as a convex problem's do at its solution;
   /// nlp::QuadLogNlp::set_convex_hessian). With the exact Hessian, Ipopt's multipliers of the
   /// log rows often start with the wrong sign, the convex step's Hessian is then indefinite
-  /// and Ipopt shifts it (up to 1e6, then steps of 1e-3): 29 % of the DC steps' iterations on
+  /// and Ipopt shifts it (up to 1e6, then steps of 1e-3): 22 % of the DC steps' iterations on
   /// 6 paper-4uav slots, 0.6 % with this on. Measured A/B (`hetuav-bench --s2dc-b`, 20 slots):
   /// expert motion, seeds 30 and 40, per-slot time -0..-10 % and mean F equal or higher (up to
   /// +10 % on paper-4uav and scale-2, seed 40); the warm-started paper-4uav episode -16 %; with
