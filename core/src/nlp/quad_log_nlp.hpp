@@ -82,14 +82,15 @@ class QuadLogNlp final : public SmoothNlp {
 
   void set_start(const std::vector<CMat>& blocks, const std::vector<double>& scalars);
   void set_start_vector(std::vector<double> x0) { x0_ = std::move(x0); }
-  /// Sign-safe Lagrangian Hessian (for convex problems): every row's curvature enters with its
-  /// multiplier clipped to the sign that makes it positive semidefinite (a log term c log2 y of
-  /// row r contributes max(-lambda_r c, 0) / (y^2 ln 2); a cone row min(lambda, 0) times its
-  /// NSD Hessian); objective terms are exact. Ipopt's multipliers of inequality rows can take
-  /// the wrong sign while it iterates, which makes the exact Hessian of a convex problem
-  /// indefinite and costs inertia corrections. At a solution of a convex problem every
-  /// multiplier has the right sign, so the Hessian is exact there. Off by default; leave it off
-  /// for nonconvex problems (the direct NLP).
+  /// Sign-safe Lagrangian Hessian (for convex problems in the Hermitian form, whose only
+  /// curvature is in log terms and cone rows): that curvature enters with each row's multiplier
+  /// clipped to the sign that makes it positive semidefinite (a log term c log2 y of row r
+  /// contributes max(-lambda_r c, 0) / (y^2 ln 2); a cone row min(lambda, 0) times its NSD
+  /// Hessian); objective terms, and the quadratic terms of the factor forms, stay exact. Ipopt's
+  /// multipliers of inequality rows can take the wrong sign while it iterates, which makes the
+  /// exact Hessian of a convex problem indefinite and costs inertia corrections. At a solution of a
+  /// convex problem every multiplier has the right sign, so the Hessian is exact there. Off by
+  /// default; leave it off for nonconvex problems (the direct NLP).
   void set_convex_hessian(bool on) { convex_hessian_ = on; }
   CMat block_value(const double* x, int b) const;
   double row_value(const QuadLogRow& row, const double* x) const;
