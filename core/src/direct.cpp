@@ -16,6 +16,11 @@ using namespace detail;
 using nlp::QuadLogRow;
 using Clock = std::chrono::steady_clock;
 
+// Rows' violation (max norm, the model's units: bits) under which an iterate of the direct NLP
+// counts as feasible for nlp::SolverOptions::best_iterate_violation. Only picks candidates:
+// every candidate is evaluated exactly (and its common streams repaired) before it is kept.
+constexpr double kDirectBestIterateViolation = 1e-7;
+
 // Builds the exact epigraph NLP over rank-one factors (one column per stream) at a start.
 // Each log2 X is replaced by log2 y + log2 X(start) with a slack y bounded so that the model
 // can only under-state secrecy: y <= X/X0 where log2 X helps (it enters a "<= 0" row with a
@@ -125,27 +130,36 @@ RefineResult refine_direct(const PrecodingProblem& problem, const PrecodingProbl
   Iterate start = iterate_from(problem, pc, 1);
   const Evaluation nev = evaluate_gains(np, gains_of_iterate(np, start));
   DirectModel m = build_direct(np, start, nev, totals);
-  const nlp::SolveResult res = nlp::solve(*m.nlp, so);
+  // The NLP is nonconvex: its path can reach an optimum and then wander off (through
+  // infeasible points, to the iteration limit or the deadline), so its best feasible iterate is
+  // a candidate beside its last one.
+  nlp::SolverOptions o = so;
+  o.best_iterate_violation = kDirectBestIterateViolation;
+  const nlp::SolveResult res = nlp::solve(*m.nlp, o);
   RefineResult rr{res.status, res.iterations, false};
-  if (res.x.empty()) return rr;
-  Iterate x = start;
-  for (std::size_t k = 0; k < x.size(); ++k) {
-    for (std::size_t st = 0; st < x[k].size(); ++st)
-      if (const int b = m.block[k][st]; b >= 0) {
-        const CMat z = m.nlp->block_value(res.x.data(), b);
-        const CMat& U = m.basis[static_cast<std::size_t>(b)];
-        x[k][st] = U.size() == 0 ? z : CMat(U * z);
-      }
-    project_power(x[k]);
-  }
-  Precoders cand = recover(problem, x);
-  Evaluation e = evaluate(problem, cand);
-  repair_common(problem, cand, e);
-  if (e.objective > ev.objective) {
-    pc = std::move(cand);
-    ev = std::move(e);
-    rr.improved = true;
-  }
+  // The precoders of a point of the NLP, evaluated exactly (the model's phi is only a bound).
+  auto consider = [&](const std::vector<double>& xs) {
+    Iterate x = start;
+    for (std::size_t k = 0; k < x.size(); ++k) {
+      for (std::size_t st = 0; st < x[k].size(); ++st)
+        if (const int b = m.block[k][st]; b >= 0) {
+          const CMat z = m.nlp->block_value(xs.data(), b);
+          const CMat& U = m.basis[static_cast<std::size_t>(b)];
+          x[k][st] = U.size() == 0 ? z : CMat(U * z);
+        }
+      project_power(x[k]);
+    }
+    Precoders cand = recover(problem, x);
+    Evaluation e = evaluate(problem, cand);
+    repair_common(problem, cand, e);
+    if (e.objective > ev.objective) {
+      pc = std::move(cand);
+      ev = std::move(e);
+      rr.improved = true;
+    }
+  };
+  if (!res.x.empty()) consider(res.x);
+  if (!res.best_x.empty() && res.best_x != res.x) consider(res.best_x);
   return rr;
 }
 

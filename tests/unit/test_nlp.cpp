@@ -5,10 +5,12 @@
 #include <Eigen/Eigenvalues>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <string>
 #include <thread>
 
@@ -580,3 +582,125 @@ TEST(PrecodingCommon, TotalCovarianceBlocksKeepEveryRowsValue) {
 }
 
 }  // namespace
+
+// A small nonconvex NLP (quartic double wells, a ball and a bilinear row), started outside
+// the feasible set: Ipopt's path moves in and out of it.
+class WellsNlp final : public hetuav::nlp::SmoothNlp {
+ public:
+  explicit WellsNlp(hetuav::Rng& rng) {
+    for (int i = 0; i < 3; ++i) {
+      a_[i] = 0.5 + rng.uniform();
+      b_[i] = 1.0 + 3.0 * rng.uniform();
+      c_[i] = rng.normal();
+    }
+    lo_ = 0.5 * rng.normal();
+  }
+  int n() const override { return 3; }
+  int m() const override { return 2; }
+  void bounds(double* xl, double* xu, double* gl, double* gu) const override {
+    for (int i = 0; i < 3; ++i) {
+      xl[i] = -hetuav::nlp::kInf;
+      xu[i] = hetuav::nlp::kInf;
+    }
+    gl[0] = -hetuav::nlp::kInf;
+    gu[0] = 4.0;  // |x|^2 <= 4
+    gl[1] = lo_;  // x0 x1 + x2 >= lo
+    gu[1] = hetuav::nlp::kInf;
+  }
+  void start(double* x0) const override {
+    x0[0] = 3.0;
+    x0[1] = -2.5;
+    x0[2] = 2.0;
+  }
+  double f(const double* x) override {
+    double v = x[0] * x[1];
+    for (int i = 0; i < 3; ++i) v += a_[i] * std::pow(x[i], 4) - b_[i] * x[i] * x[i] + c_[i] * x[i];
+    return v;
+  }
+  void grad_f(const double* x, double* g) override {
+    for (int i = 0; i < 3; ++i) g[i] = 4 * a_[i] * std::pow(x[i], 3) - 2 * b_[i] * x[i] + c_[i];
+    g[0] += x[1];
+    g[1] += x[0];
+  }
+  void g(const double* x, double* g) override {
+    g[0] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+    g[1] = x[0] * x[1] + x[2];
+  }
+  void jac_structure(std::vector<int>& r, std::vector<int>& c) const override {
+    r = {0, 0, 0, 1, 1, 1};
+    c = {0, 1, 2, 0, 1, 2};
+  }
+  void jac_values(const double* x, double* v) override {
+    v[0] = 2 * x[0];
+    v[1] = 2 * x[1];
+    v[2] = 2 * x[2];
+    v[3] = x[1];
+    v[4] = x[0];
+    v[5] = 1.0;
+  }
+  void hess_structure(std::vector<int>& r, std::vector<int>& c) const override {
+    r = {0, 1, 1, 2};
+    c = {0, 0, 1, 2};
+  }
+  void hess_values(const double* x, double sigma, const double* l, double* v) override {
+    v[0] = sigma * (12 * a_[0] * x[0] * x[0] - 2 * b_[0]) + 2 * l[0];
+    v[1] = sigma + l[1];
+    v[2] = sigma * (12 * a_[1] * x[1] * x[1] - 2 * b_[1]) + 2 * l[0];
+    v[3] = sigma * (12 * a_[2] * x[2] * x[2] - 2 * b_[2]) + 2 * l[0];
+  }
+  double violation(const double* x) {
+    double gx[2];
+    g(x, gx);
+    return std::max({0.0, gx[0] - 4.0, lo_ - gx[1]});
+  }
+
+ private:
+  double a_[3], b_[3], c_[3], lo_ = 0.0;
+};
+
+// best_iterate_violation: Ipopt's path is deterministic, so the final point of a solve stopped
+// at max_iter = k is its k-th iterate; the best iterate of a solve stopped at K must be the
+// lowest feasible one among those (the start is infeasible), found by replaying the path.
+TEST(Nlp, BestIterateIsTheLowestFeasibleIterateOfThePath) {
+  constexpr double kViolation = 1e-7;
+  constexpr int kMaxIter = 40;
+  int best_beats_last = 0;
+  for (std::uint64_t seed = 1; seed <= 12; ++seed) {
+    hetuav::Rng rng(seed);
+    WellsNlp p(rng);
+    hetuav::nlp::SolverOptions so;
+    so.warm_start = false;
+    so.best_iterate_violation = kViolation;
+    double lowest = std::numeric_limits<double>::infinity();
+    std::vector<double> lowest_x;
+    for (int k = 1; k <= kMaxIter; ++k) {
+      so.max_iter = k;
+      const auto r = hetuav::nlp::solve(p, so);
+      ASSERT_EQ(r.x.size(), 3u) << "seed " << seed << " k " << k << ": " << r.message;
+      if (r.iterations < k) break;  // converged: the path ends here
+      // The k-th iterate joins the replayed candidates.
+      if (p.violation(r.x.data()) <= kViolation && p.f(r.x.data()) < lowest) {
+        lowest = p.f(r.x.data());
+        lowest_x = r.x;
+      }
+      if (lowest_x.empty()) {
+        EXPECT_TRUE(r.best_x.empty()) << "seed " << seed << " k " << k;
+        continue;
+      }
+      ASSERT_EQ(r.best_x.size(), 3u) << "seed " << seed << " k " << k;
+      EXPECT_LE(p.violation(r.best_x.data()), kViolation);
+      EXPECT_NEAR(r.best_objective, p.f(r.best_x.data()), 1e-12 * std::max(1.0, std::abs(lowest)));
+      EXPECT_NEAR(r.best_objective, lowest, 1e-12 * std::max(1.0, std::abs(lowest)))
+          << "seed " << seed << " k " << k;
+      for (int i = 0; i < 3; ++i) EXPECT_NEAR(r.best_x[i], lowest_x[i], 1e-12);
+      if (p.violation(r.x.data()) > kViolation || p.f(r.x.data()) > lowest + 1e-9)
+        ++best_beats_last;
+    }
+    hetuav::nlp::SolverOptions off;  // the default: no tracking
+    off.warm_start = false;
+    EXPECT_TRUE(hetuav::nlp::solve(p, off).best_x.empty()) << "tracking is off by default";
+  }
+  EXPECT_GT(best_beats_last, 0) << "no path where an earlier iterate beats the last one";
+  std::printf("iteration limits where an earlier feasible iterate beat the last: %d\n",
+              best_beats_last);
+}

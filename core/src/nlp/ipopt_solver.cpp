@@ -4,8 +4,12 @@
 #include <sys/resource.h>
 #include <time.h>
 #include <IpIpoptApplication.hpp>
+#include <IpIpoptCalculatedQuantities.hpp>
+#include <IpIpoptData.hpp>
+#include <IpOrigIpoptNLP.hpp>
 #include <IpSolveStatistics.hpp>
 #include <IpTNLP.hpp>
+#include <IpTNLPAdapter.hpp>
 #include <IpUtils.hpp>
 #include <algorithm>
 #include <atomic>
@@ -156,14 +160,31 @@ class Adapter final : public Ipopt::TNLP {
     }
     return true;
   }
-  bool intermediate_callback(Ipopt::AlgorithmMode, Index, Number, Number, Number, Number, Number,
-                             Number, Number, Number, Index, const Ipopt::IpoptData*,
-                             Ipopt::IpoptCalculatedQuantities*) override {
+  bool intermediate_callback(Ipopt::AlgorithmMode mode, Index, Number, Number, Number, Number,
+                             Number, Number, Number, Number, Index, const Ipopt::IpoptData* ip_data,
+                             Ipopt::IpoptCalculatedQuantities* ip_cq) override {
+    if (options_.best_iterate_violation > 0.0 && mode == Ipopt::RegularMode && ip_data && ip_cq)
+      track_best(*ip_data, *ip_cq);
     if (options_.deadline && std::chrono::steady_clock::now() >= *options_.deadline) {
       timed_out_ = true;
       return false;
     }
     return true;
+  }
+  // SolverOptions::best_iterate_violation: the current iterate becomes the best one when it is
+  // feasible enough and lower. Its values are the ones Ipopt has just computed for this
+  // iteration (cached); x is mapped back to the NLP's own order (fixed variables included).
+  void track_best(const Ipopt::IpoptData& data, Ipopt::IpoptCalculatedQuantities& cq) {
+    const Number violation = cq.unscaled_curr_nlp_constraint_violation(Ipopt::NORM_MAX);
+    if (!(violation <= options_.best_iterate_violation)) return;
+    const Number f = cq.unscaled_curr_f();
+    if (!std::isfinite(f) || (!best_x_.empty() && !(f < best_f_))) return;
+    auto* orig = dynamic_cast<Ipopt::OrigIpoptNLP*>(Ipopt::GetRawPtr(cq.GetIpoptNLP()));
+    auto* tnlp = orig ? dynamic_cast<Ipopt::TNLPAdapter*>(Ipopt::GetRawPtr(orig->nlp())) : nullptr;
+    if (!tnlp || !Ipopt::IsValid(data.curr())) return;
+    best_x_.resize(static_cast<std::size_t>(nlp_.n()));
+    tnlp->ResortX(*data.curr()->x(), best_x_.data());
+    best_f_ = f;
   }
   void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number* z_lo,
                          const Number* z_hi, Index m, const Number*, const Number* lambda,
@@ -179,6 +200,8 @@ class Adapter final : public Ipopt::TNLP {
   }
 
   std::vector<double> x_;
+  std::vector<double> best_x_;  // SolverOptions::best_iterate_violation
+  double best_f_ = 0.0;
   Multipliers mult_;
   double obj_ = 0.0;
   bool timed_out_ = false;
@@ -232,6 +255,8 @@ const char* to_string(SolveStatus s) {
 void SolverOptions::validate() const {
   if (!(tol > 0.0) || !(acceptable_tol >= tol)) throw std::invalid_argument("nlp: bad tolerances");
   if (max_iter < 1) throw std::invalid_argument("nlp: max_iter must be >= 1");
+  if (!(best_iterate_violation >= 0.0 && std::isfinite(best_iterate_violation)))
+    throw std::invalid_argument("nlp: best_iterate_violation must be finite and >= 0");
 }
 
 void inject_solver_faults(int period, SolveStatus status) {
@@ -354,6 +379,8 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
   result.x = adapter->x_;
   result.multipliers = adapter->mult_;
   result.objective = adapter->obj_;
+  result.best_x = adapter->best_x_;
+  result.best_objective = adapter->best_f_;
   if (auto stats = app->Statistics(); Ipopt::IsValid(stats))
     result.iterations = stats->IterationCount();
   result.message = std::string("Ipopt status ") + std::to_string(static_cast<int>(st));

@@ -72,6 +72,13 @@ struct SolverOptions {
   /// near its primal-dual solution, with mu_init at the level of the previous solve's barrier.
   std::optional<Multipliers> warm_multipliers;
   LinearSolver linear_solver = LinearSolver::kAuto;
+  /// Keep the best feasible iterate (0: off). Ipopt answers with its last iterate; on a
+  /// nonconvex NLP stopped by the iteration limit or the deadline that one can be infeasible or
+  /// worse than an earlier iterate (the direct NLP reaches its optimum, then wanders off through
+  /// infeasible points and ends below where it was). When > 0, every iterate of the regular
+  /// phase whose constraint violation (unscaled, max norm over the rows) is at most this value
+  /// is a candidate, and SolveResult::best_x holds the one with the lowest objective.
+  double best_iterate_violation = 0.0;
   void validate() const;
 };
 
@@ -80,6 +87,11 @@ struct SolveResult {
   std::vector<double> x;  ///< final primal point (filled for every status that has one)
   double objective = 0.0;
   Multipliers multipliers;  ///< at the final point (filled with x)
+  /// With SolverOptions::best_iterate_violation > 0: the regular-phase iterate of lowest
+  /// objective among those within that violation (the final point included), and its
+  /// objective; empty when none was (or tracking is off).
+  std::vector<double> best_x;
+  double best_objective = 0.0;
   int iterations = 0;
   std::string message;
 };
