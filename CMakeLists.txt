@@ -45,6 +45,29 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
+# The executables (not the libraries: an embedding program keeps its own allocator) link
+# gperftools' tcmalloc (Debian's libgoogle-perftools-dev): Ipopt allocates and frees its
+# vectors at every iteration, and malloc + free were ~17 % of a precode's CPU time with glibc's
+# allocator. One-threaded S2DC solves (the service under load, where each request runs on its
+# own thread) take 15-17 % less time, two-threaded ones ~4 % (docs/bench-precode.md, "Allocator").
+# AUTO: when found; OFF for the sanitizer builds (they bring their own allocator).
+set(HETUAV_TCMALLOC AUTO CACHE STRING "Link the executables against tcmalloc_minimal (AUTO, ON, OFF)")
+set_property(CACHE HETUAV_TCMALLOC PROPERTY STRINGS AUTO ON OFF)
+add_library(hetuav_allocator INTERFACE)
+if(NOT HETUAV_TCMALLOC STREQUAL "OFF")
+  find_library(HETUAV_TCMALLOC_LIBRARY NAMES tcmalloc_minimal)
+  if(HETUAV_TCMALLOC_LIBRARY)
+    target_link_libraries(hetuav_allocator INTERFACE ${HETUAV_TCMALLOC_LIBRARY})
+    message(STATUS "hetuav: executables use tcmalloc (${HETUAV_TCMALLOC_LIBRARY})")
+  elseif(HETUAV_TCMALLOC STREQUAL "ON")
+    message(FATAL_ERROR "HETUAV_TCMALLOC=ON but tcmalloc_minimal was not found "
+                        "(apt install libgoogle-perftools-dev)")
+  else()
+    message(STATUS "hetuav: tcmalloc not found, executables use the system allocator "
+                   "(apt install libgoogle-perftools-dev)")
+  endif()
+endif()
+
 set(HETUAV_SCENARIOS_DIR ${PROJECT_SOURCE_DIR}/scenarios)
 set(HETUAV_POLICIES_DIR ${PROJECT_SOURCE_DIR}/policies)
 

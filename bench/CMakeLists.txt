@@ -1,5 +1,5 @@
 add_executable(hetuav-bench precode_bench.cpp)
-target_link_libraries(hetuav-bench PRIVATE hetuav::core CLI11::CLI11 hetuav_warnings)
+target_link_libraries(hetuav-bench PRIVATE hetuav::core CLI11::CLI11 hetuav_warnings hetuav_allocator)
 add_executable(hetuav-bench-plan plan_bench.cpp)
 target_link_libraries(hetuav-bench-plan PRIVATE hetuav::core CLI11::CLI11 hetuav_warnings)
 if(TARGET hetuav_train)
@@ -10,4 +10,4 @@ endif()
 # Ipopt's own per-solve and per-iteration cost through the adapter (internal header: core/src).
 add_executable(hetuav-bench-ipopt ipopt_floor.cpp)
 target_include_directories(hetuav-bench-ipopt PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
-target_link_libraries(hetuav-bench-ipopt PRIVATE hetuav::core CLI11::CLI11 hetuav_warnings)
+target_link_libraries(hetuav-bench-ipopt PRIVATE hetuav::core CLI11::CLI11 hetuav_warnings hetuav_allocator)
