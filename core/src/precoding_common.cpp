@@ -63,15 +63,40 @@ double lambda_max(const CMat& V, CMat* eigvec) {
   return std::max(0.0, es.eigenvalues()[top]);
 }
 
+namespace {
+
+// ||V^H h||^2 for an M x C factor V, without the temporaries of Eigen's product (this runs for
+// every node and stream of every iterate and trial point: ~10 % of an S2DC run's samples went
+// to it and to the allocations of V.adjoint() * h).
+double factor_gain(const CMat& V, const CVec& h) {
+  const Eigen::Index M = V.rows();
+  double s = 0.0;
+  for (Eigen::Index c = 0; c < V.cols(); ++c) {
+    double re = 0.0, im = 0.0;  // conj(v_c)^T h
+    for (Eigen::Index m = 0; m < M; ++m) {
+      const std::complex<double> v = V(m, c), x = h(m);
+      re += v.real() * x.real() + v.imag() * x.imag();
+      im += v.real() * x.imag() - v.imag() * x.real();
+    }
+    s += re * re + im * im;
+  }
+  return s;
+}
+
+}  // namespace
+
 StreamGains gains_of_iterate(const PrecodingProblem& np, const Iterate& it) {
   StreamGains g;
   const std::size_t K = it.size();
   g.gt.resize(K);
   g.eve.resize(K);
   for (std::size_t k = 0; k < K; ++k) {
+    g.gt[k].reserve(np.channels.gt[k].size());
+    g.eve[k].reserve(np.channels.eve[k].size());
     auto stream_gains = [&](const CVec& h) {
       std::vector<double> out;
-      for (const CMat& V : it[k]) out.push_back((V.adjoint() * h).squaredNorm());
+      out.reserve(it[k].size());
+      for (const CMat& V : it[k]) out.push_back(factor_gain(V, h));
       return out;
     };
     for (const auto& h : np.channels.gt[k]) g.gt[k].push_back(stream_gains(h));
