@@ -16,9 +16,10 @@ using namespace detail;
 using nlp::QuadLogRow;
 using Clock = std::chrono::steady_clock;
 
-// Rows' violation (max norm, the model's units: bits) under which an iterate of the direct NLP
-// counts as feasible for nlp::SolverOptions::best_iterate_violation. Only picks candidates:
-// every candidate is evaluated exactly (and its common streams repaired) before it is kept.
+// Rows' violation (max norm, in the rows' own units: bits for the rate rows, ratios X / X0 for
+// the slack rows) under which an iterate of the direct NLP counts as feasible for
+// nlp::SolverOptions::best_iterate_violation. It only picks candidates: every candidate is
+// evaluated exactly (and its common streams repaired) before it is kept.
 constexpr double kDirectBestIterateViolation = 1e-7;
 
 // Builds the exact epigraph NLP over rank-one factors (one column per stream) at a start.

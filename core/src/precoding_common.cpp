@@ -66,8 +66,8 @@ double lambda_max(const CMat& V, CMat* eigvec) {
 namespace {
 
 // ||V^H h||^2 for an M x C factor V, without the temporaries of Eigen's product (this runs for
-// every node and stream of every iterate and trial point: ~10 % of an S2DC run's samples went
-// to it and to the allocations of V.adjoint() * h).
+// every node and stream of every iterate and trial point: 5-7 % of a one-threaded S2DC run's
+// samples went to Eigen's product V.adjoint() * h and its temporary).
 double factor_gain(const CMat& V, const CVec& h) {
   const Eigen::Index M = V.rows();
   double s = 0.0;
