@@ -21,6 +21,7 @@ COPY core core
 COPY api api
 COPY cli cli
 COPY server server
+COPY client client
 COPY bench bench
 COPY tests tests
 COPY scenarios scenarios
