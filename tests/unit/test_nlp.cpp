@@ -11,6 +11,7 @@
 #include <fstream>
 #include <iterator>
 #include <limits>
+#include <stdexcept>
 #include <string>
 #include <thread>
 
@@ -701,6 +702,12 @@ TEST(Nlp, BestIterateIsTheLowestFeasibleIterateOfThePath) {
     EXPECT_TRUE(hetuav::nlp::solve(p, off).best_x.empty()) << "tracking is off by default";
   }
   EXPECT_GT(best_beats_last, 0) << "no path where an earlier iterate beats the last one";
+  for (double bad :
+       {-1e-7, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    hetuav::nlp::SolverOptions so;
+    so.best_iterate_violation = bad;
+    EXPECT_THROW(so.validate(), std::invalid_argument) << bad;
+  }
   std::printf("iteration limits where an earlier feasible iterate beat the last: %d\n",
               best_beats_last);
 }
