@@ -368,7 +368,10 @@ components:
           description: seed of the generated channels (only without `channels`)
         assignment:
           type: array
-          description: assignment[k] lists the GTs UAV k serves (default greedy association)
+          description: >-
+            assignment[k] lists the GTs UAV k serves (default greedy association, ascending
+            GT indices); its order is kept: served_gts, private and warm_start's private of
+            UAV k follow it
           items: {type: array, items: {type: integer, minimum: 0}}
     PrecodeOptions:
       type: object

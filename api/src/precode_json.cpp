@@ -221,7 +221,8 @@ PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, boo
       if (v->slot >= 0) at = child_pointer(at, static_cast<std::size_t>(v->slot));
       throw ApiError(ErrorCode::kInvalidAssignment, at, v->message);
     }
-    for (auto& s : served) std::sort(s.begin(), s.end());
+    // Kept in the caller's order: served_gts, `private` and `warm_start.private` of UAV k follow
+    // assignment[k] (sorting it here paired a caller's j-th vector with another GT).
   } else {
     served = greedy_association(gcov, caps, ch).served;
   }

@@ -63,6 +63,44 @@ TEST(PrecodeJson, GeneratedChannelsAndGreedyAssignment) {
   EXPECT_EQ(req.problem.channels.gt[1][2], again.problem.channels.gt[1][2]);
 }
 
+// assignment[k] keeps the caller's order: the j-th private vector belongs to assignment[k][j],
+// in the problem, in /v1/evaluate's rates and in the response's served_gts.
+TEST(PrecodeJson, AssignmentOrderIsTheOrderOfThePrivateVectors) {
+  json base = generated();
+  base.erase("options");
+  base["precoders"] = json::parse(R"([
+    {"common": [[0.5, 0], [0, 0]], "private": [[[3, 0], [0, 1]], [[1, 0], [0, -2]]]},
+    {"common": [[0, 0], [0, 0]], "private": [[[2, 0], [1, 0]]]}])");
+  json ascending = base, reversed = base;
+  ascending["assignment"] = json::parse("[[0, 1], [2]]");
+  reversed["assignment"] = json::parse("[[1, 0], [2]]");
+  // The same vectors listed the other way round: GT 0 gets what GT 1 got.
+  std::swap(reversed["precoders"][0]["private"][0], reversed["precoders"][0]["private"][1]);
+  const auto a = hetuav::api::parse_evaluate_request(ascending);
+  const auto r = hetuav::api::parse_evaluate_request(reversed);
+  EXPECT_EQ(r.problem.served[0], (std::vector<int>{1, 0}));
+  const json ja = hetuav::api::evaluate_response(a);
+  const json jr = hetuav::api::evaluate_response(r);
+  EXPECT_EQ(jr["uavs"][0]["served_gts"], json::parse("[1, 0]"));
+  ASSERT_EQ(ja["gts"].size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    const double pa = ja["gts"][i]["private_rate_bps_hz"].get<double>();
+    EXPECT_GT(pa, 0.0) << i;
+    EXPECT_NEAR(jr["gts"][i]["private_rate_bps_hz"].get<double>(), pa, 1e-9 * pa) << i;
+    EXPECT_NEAR(jr["gts"][i]["secrecy_rate_bps_hz"].get<double>(),
+                ja["gts"][i]["secrecy_rate_bps_hz"].get<double>(), 1e-9)
+        << i;
+  }
+  EXPECT_NEAR(jr["objective_bps_hz"].get<double>(), ja["objective_bps_hz"].get<double>(), 1e-9);
+  // Without the swap the reversed assignment pairs the vectors with the other GTs.
+  json unswapped = reversed;
+  unswapped["precoders"] = base["precoders"];
+  const json ju = hetuav::api::evaluate_response(hetuav::api::parse_evaluate_request(unswapped));
+  EXPECT_GT(std::abs(ju["gts"][0]["private_rate_bps_hz"].get<double>() -
+                     ja["gts"][0]["private_rate_bps_hz"].get<double>()),
+            1e-3);
+}
+
 TEST(PrecodeJson, CliAnswersWithTheResponseShape) {
   std::ostringstream out;
   ASSERT_EQ(hetuav::cli::run_precode(generated().dump(), out), 0);
