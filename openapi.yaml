@@ -109,7 +109,11 @@ paths:
                 value:
                   policy: paper-4uav
                   area_m: 400
-                  uavs: [{position_m: [175, 175, 100], coverage_m: 50, capacity: 5}]
+                  uavs:
+                    - {position_m: [175, 175, 100], coverage_m: 50, capacity: 5}
+                    - {position_m: [225, 225, 100], coverage_m: 75, capacity: 7}
+                    - {position_m: [175, 225, 100], coverage_m: 25, capacity: 3}
+                    - {position_m: [225, 175, 100], coverage_m: 50, capacity: 5}
                   gts: [{position_m: [160, 170, 0]}]
                   eves: [{position_m: [300, 20, 0]}]
                   mode: greedy
@@ -313,7 +317,7 @@ components:
         position_m: {$ref: '#/components/schemas/Position'}
         coverage_m: {type: number, minimum: 0}
         capacity: {type: integer, minimum: 0, description: most GTs this UAV may serve}
-        max_power_w: {type: number, exclusiveMinimum: 0, description: overrides the global budget}
+        max_power_w: {type: number, minimum: 1.0e-12, description: overrides the global budget}
     Node:
       type: object
       required: [position_m]
@@ -350,13 +354,22 @@ components:
       required: [uavs]
       properties:
         antennas: {type: integer, minimum: 1, maximum: 64, default: 2}
-        max_power_w: {type: number, exclusiveMinimum: 0, default: 35.0}
-        noise_psd_dbm_hz: {type: number, default: -170.0}
-        bandwidth_hz: {type: number, exclusiveMinimum: 0, default: 1.0e+6}
-        noise_dbm: {type: number, description: total noise power, instead of PSD + bandwidth}
-        noise_w:
+        max_power_w: {type: number, minimum: 1.0e-12, default: 35.0}
+        noise_psd_dbm_hz: {type: number, exclusiveMinimum: -250, exclusiveMaximum: 0, default: -170.0}
+        bandwidth_hz:
           type: number
           exclusiveMinimum: 0
+          default: 1.0e+6
+          description: with noise_psd_dbm_hz, a noise power inside noise_w's range (1e-30, 1e3) W
+        noise_dbm:
+          type: number
+          exclusiveMinimum: -270
+          exclusiveMaximum: 60
+          description: total noise power, instead of PSD + bandwidth (noise_w's range in dBm)
+        noise_w:
+          type: number
+          exclusiveMinimum: 1.0e-30
+          exclusiveMaximum: 1000
           description: total noise power in watts (exact; what the client library sends)
         uavs: {type: array, items: {$ref: '#/components/schemas/Uav'}, minItems: 1, maxItems: 64}
         gts: {type: array, items: {$ref: '#/components/schemas/Node'}, maxItems: 2048}

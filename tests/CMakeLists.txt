@@ -51,7 +51,7 @@ set(HETUAV_SERVICE_ENV
   HETUAV_TEST_POLICY_DIR=${PROJECT_BINARY_DIR}/test-policies
   HETUAV_SCENARIOS_DIR=${HETUAV_SCENARIOS_DIR}
   HETUAV_README=${PROJECT_SOURCE_DIR}/README.md)
-foreach(suite ServiceTest OverloadTest LifecycleTest ContractTest DocsTest NginxTest
+foreach(suite ServiceTest OverloadTest LifecycleTest ContractTest DocsTest ExamplesTest NginxTest
     ContractProxyTest SolverFaultTest SlowClientTest)
   add_test(NAME service.${suite}
     COMMAND /usr/bin/python3 -m unittest -v test_service.${suite}

@@ -85,7 +85,7 @@ json evaluate_request_json(const PrecodingProblem& problem, const Precoders& pre
 }
 
 PrecodeReport parse_precode_response(const json& body, const PrecodingProblem& problem) {
-  ObjectReader r(body, "");
+  ObjectReader r(body, "", Nulls::kAbsent);
   PrecodeReport rep;
   rep.status = status_of(r.string("status"));
   rep.method = r.string("method");
@@ -97,7 +97,7 @@ PrecodeReport parse_precode_response(const json& body, const PrecodingProblem& p
   for (int k = 0; k < K; ++k) {
     const auto uk = static_cast<std::size_t>(k);
     const std::string pk = child_pointer("/uavs", uk);
-    ObjectReader u(uavs[uk], pk);
+    ObjectReader u(uavs[uk], pk, Nulls::kAbsent);
     const json& served = read_array(u.required("served_gts"), u.at("served_gts"));
     const json& priv =
         read_array(u.required("private"), u.at("private"), served.size(), served.size());
@@ -116,7 +116,7 @@ PrecodeReport parse_precode_response(const json& body, const PrecodingProblem& p
       rep.precoders[uk].priv.push_back(it->second);
     }
   }
-  ObjectReader s(r.required("solver"), "/solver");
+  ObjectReader s(r.required("solver"), "/solver", Nulls::kAbsent);
   rep.iterations = static_cast<int>(s.integer("iterations", 0, 1 << 30));
   rep.rank_one_residual = s.number("rank_one_residual");
   rep.solve_ms = s.number("solve_ms");
@@ -146,14 +146,14 @@ json plan_request_json(const PlanRequest& req) {
 }
 
 PlanReply parse_plan_response(const json& body) {
-  ObjectReader r(body, "");
+  ObjectReader r(body, "", Nulls::kAbsent);
   PlanReply out;
   out.policy = r.string("policy");
   out.policy_sha256 = r.string("policy_sha256");
   out.inference_ms = r.number("inference_ms");
   const json& acts = read_array(r.required("actions"), "/actions");
   for (std::size_t k = 0; k < acts.size(); ++k) {
-    ObjectReader a(acts[k], child_pointer("/actions", k));
+    ObjectReader a(acts[k], child_pointer("/actions", k), Nulls::kAbsent);
     PlannedAction pa;
     pa.uav = static_cast<int>(a.integer("uav", 0, 1 << 30));
     pa.action = static_cast<int>(a.integer("action", 0, 1 << 30));
@@ -164,7 +164,7 @@ PlanReply parse_plan_response(const json& body) {
     for (const auto& x : read_array(a.required("probabilities"), a.at("probabilities")))
       pa.probabilities.push_back(read_number(x, a.at("probabilities")));
     if (const json* pc = a.optional("precoding")) {
-      ObjectReader c(*pc, a.at("precoding"));
+      ObjectReader c(*pc, a.at("precoding"), Nulls::kAbsent);
       pa.codebook_entry = static_cast<int>(c.integer("codebook_entry", 0, 1 << 30));
     }
     out.actions.push_back(std::move(pa));

@@ -83,7 +83,12 @@ long long read_integer(const json& j, const std::string& pointer, long long lo, 
   bool integral = j.is_number_integer() || j.is_number_unsigned();
   if (j.is_number_float()) {
     const double d = j.get<double>();
-    integral = std::isfinite(d) && std::floor(d) == d && std::fabs(d) < 9.0e15;
+    // Integers beyond 64 bits reach us as doubles: too large, not fractional.
+    if (std::isfinite(d) && std::floor(d) == d && std::fabs(d) >= 9.0e15)
+      throw ApiError(ErrorCode::kOutOfRange, pointer,
+                     describe(pointer) + " = " + fmt(d) + " is outside [" + std::to_string(lo) +
+                         ", " + std::to_string(hi) + "]");
+    integral = std::isfinite(d) && std::floor(d) == d;
   }
   if (!integral)
     throw ApiError(ErrorCode::kInvalidType, pointer,
@@ -125,8 +130,8 @@ const json& read_array(const json& j, const std::string& pointer, std::size_t mi
   return j;
 }
 
-ObjectReader::ObjectReader(const json& j, std::string pointer)
-    : j_(j), pointer_(std::move(pointer)) {
+ObjectReader::ObjectReader(const json& j, std::string pointer, Nulls nulls)
+    : j_(j), pointer_(std::move(pointer)), nulls_(nulls) {
   if (!j_.is_object())
     throw ApiError(ErrorCode::kInvalidType, pointer_,
                    describe(pointer_) + " must be an object, got " + type_name(j_));
@@ -136,7 +141,10 @@ bool ObjectReader::has(std::string_view key) const { return optional(key) != nul
 
 const json* ObjectReader::optional(std::string_view key) const {
   const auto it = j_.find(key);
-  if (it == j_.end() || it->is_null()) return nullptr;
+  if (it == j_.end() || (it->is_null() && nulls_ == Nulls::kAbsent)) return nullptr;
+  if (it->is_null())
+    throw ApiError(ErrorCode::kInvalidType, at(key),
+                   describe(at(key)) + " is null (omit the field to take its default)");
   return &*it;
 }
 

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <sstream>
 
 #include "hetuav/api/json_reader.hpp"
 #include "hetuav/association.hpp"
@@ -100,13 +101,19 @@ json vector_json(const CVec& v) {
 
 namespace {
 
+// Physical ranges (openapi.yaml): the noise power in W (however it is given) and a power
+// budget's floor (a budget of 5e-324 W overflowed P / Pmax to infinity).
+constexpr double kMinNoiseW = 1e-30;
+constexpr double kMaxNoiseW = 1e3;
+constexpr double kMinPowerW = 1e-12;
+
 // The problem members shared by /v1/precode and /v1/evaluate (everything but options, warm
 // start and precoders).
 PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, bool& channels_given) {
   ModelParams mp;
   mp.antennas = static_cast<int>(r.opt_integer("antennas", 1, L.max_antennas).value_or(2));
   const int M = mp.antennas;
-  mp.max_power_w = r.number_or("max_power_w", mp.max_power_w, {0.0, L.max_power_w, true, false});
+  mp.max_power_w = r.number_or("max_power_w", mp.max_power_w, {kMinPowerW, L.max_power_w});
   const bool psd = r.has("noise_psd_dbm_hz") || r.has("bandwidth_hz");
   double noise_w;
   if (r.has("noise_dbm") && r.has("noise_w"))
@@ -118,15 +125,26 @@ PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, boo
       throw ApiError(
           ErrorCode::kInvalidValue, r.at(key),
           std::string("give either ") + key + " or noise_psd_dbm_hz + bandwidth_hz, not both");
-    noise_w = r.has("noise_w")
-                  ? r.number("noise_w", {1e-30, 1e3, true, true})
-                  : std::pow(10.0, (r.number("noise_dbm", {-300.0, 100.0}) - 30.0) / 10.0);
+    // noise_dbm's range is noise_w's: 10 log10(1e-30 W / 1 mW) = -270 dBm, 1e3 W = 60 dBm.
+    noise_w =
+        r.has("noise_w")
+            ? r.number("noise_w", {kMinNoiseW, kMaxNoiseW, true, true})
+            : std::pow(10.0, (r.number("noise_dbm", {-270.0, 60.0, true, true}) - 30.0) / 10.0);
   } else {
     mp.channel.noise_psd_dbm_hz =
         r.number_or("noise_psd_dbm_hz", mp.channel.noise_psd_dbm_hz, {-250.0, 0.0, true, true});
     mp.channel.bandwidth_hz =
         r.number_or("bandwidth_hz", mp.channel.bandwidth_hz, {0.0, 1e12, true, false});
     noise_w = mp.channel.noise_w();
+    // PSD x bandwidth must land in noise_w's range too (a tiny bandwidth underflowed the noise
+    // power to 0, or left it so small that every rate overflowed to infinity).
+    if (!(noise_w > kMinNoiseW && noise_w < kMaxNoiseW)) {
+      const char* key = r.has("bandwidth_hz") ? "bandwidth_hz" : "noise_psd_dbm_hz";
+      std::ostringstream msg;
+      msg << key << " gives a noise power (noise_psd_dbm_hz + 10 log10 bandwidth_hz) of " << noise_w
+          << " W, outside (" << kMinNoiseW << ", " << kMaxNoiseW << ") W";
+      throw ApiError(ErrorCode::kOutOfRange, r.at(key), msg.str());
+    }
   }
 
   // Entities.
@@ -143,7 +161,7 @@ PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, boo
     uav.position = p.xy;
     uav.coverage_m = u.number("coverage_m", {0.0, 2 * L.max_coordinate_m});
     uav.capacity = static_cast<int>(u.integer("capacity", 0, L.max_gts));
-    uav.max_power_w = u.opt_number("max_power_w", {0.0, L.max_power_w, true, false});
+    uav.max_power_w = u.opt_number("max_power_w", {kMinPowerW, L.max_power_w});
     uav_list.push_back(uav);
     positions.push_back(p.xy);
     altitudes.push_back(p.z);

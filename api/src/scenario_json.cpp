@@ -64,7 +64,7 @@ json params_to_json(const ModelParams& p) {
 
 ModelParams params_from_json(const json& j, const std::string& ptr) {
   ModelParams p;
-  ObjectReader r(j, ptr);
+  ObjectReader r(j, ptr, Nulls::kAbsent);
   r.allow_only({"area_m", "altitude_m", "antennas", "max_power_w", "channel", "propulsion",
                 "slot_s", "v_min_mps", "v_max_mps", "speed_levels", "collision_m", "slots", "w_sr",
                 "w_ec", "p_loc", "p_col"});
@@ -73,7 +73,7 @@ ModelParams params_from_json(const json& j, const std::string& ptr) {
   p.antennas = static_cast<int>(r.opt_integer("antennas", 1, 64).value_or(p.antennas));
   p.max_power_w = r.number_or("max_power_w", p.max_power_w, kPositive);
   if (const json* c = r.optional("channel")) {
-    ObjectReader cr(*c, r.at("channel"));
+    ObjectReader cr(*c, r.at("channel"), Nulls::kAbsent);
     cr.allow_only({"carrier_hz", "los_a", "los_b", "eta_los_db", "eta_nlos_db", "noise_psd_dbm_hz",
                    "bandwidth_hz"});
     auto& ch = p.channel;
@@ -87,7 +87,7 @@ ModelParams params_from_json(const json& j, const std::string& ptr) {
     ch.bandwidth_hz = cr.number_or("bandwidth_hz", ch.bandwidth_hz, kPositive);
   }
   if (const json* q = r.optional("propulsion")) {
-    ObjectReader qr(*q, r.at("propulsion"));
+    ObjectReader qr(*q, r.at("propulsion"), Nulls::kAbsent);
     qr.allow_only({"d0", "rho", "s", "A", "U_tip", "P0", "P1", "v0"});
     auto& pr = p.propulsion;
     pr.d0 = qr.number_or("d0", pr.d0, kPositive);
@@ -117,7 +117,7 @@ std::vector<GroundNode> nodes_from_json(const json& j, const std::string& ptr, d
   read_array(j, ptr, 0, 100000);
   std::vector<GroundNode> out;
   for (std::size_t i = 0; i < j.size(); ++i) {
-    ObjectReader r(j[i], child_pointer(ptr, i));
+    ObjectReader r(j[i], child_pointer(ptr, i), Nulls::kAbsent);
     r.allow_only({"position_m"});
     out.push_back({read_position(r.required("position_m"), r.at("position_m"), area, 0.0, what)});
   }
@@ -147,7 +147,7 @@ json scenario_to_json(const Scenario& s) {
 }
 
 Scenario scenario_from_json(const json& j) {
-  ObjectReader r(j, "");
+  ObjectReader r(j, "", Nulls::kAbsent);
   r.allow_only({"name", "seed", "params", "uavs", "gts", "eves", "description"});
   Scenario s;
   s.name = r.string("name");
@@ -156,7 +156,7 @@ Scenario scenario_from_json(const json& j) {
   const double D = s.params.area_m;
   const json& uavs = read_array(r.required("uavs"), r.at("uavs"), 1, 64, true);
   for (std::size_t k = 0; k < uavs.size(); ++k) {
-    ObjectReader u(uavs[k], child_pointer(r.at("uavs"), k));
+    ObjectReader u(uavs[k], child_pointer(r.at("uavs"), k), Nulls::kAbsent);
     u.allow_only({"position_m", "coverage_m", "capacity", "max_power_w"});
     Uav uav;
     uav.position =

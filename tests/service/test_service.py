@@ -917,6 +917,29 @@ class DocsTest(unittest.TestCase):
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+class ExamplesTest(unittest.TestCase):
+    def test_openapi_request_examples_are_answered(self):
+        # Each request example of openapi.yaml, sent to a server with the shipped policies,
+        # gets its 200 (schema-valid examples the server refused went unnoticed before).
+        repo = os.path.dirname(os.path.abspath(os.environ.get("HETUAV_README", "../../README.md")))
+        srv = Server(policies=os.path.join(repo, "policies"))
+        try:
+            n = 0
+            for path, item in CONTRACT.doc["paths"].items():
+                for method, op in item.items():
+                    if not isinstance(op, dict) or "requestBody" not in op:
+                        continue
+                    content = op["requestBody"]["content"]["application/json"]
+                    for ex_name, ex in content.get("examples", {}).items():
+                        with self.subTest(example=f"{method} {path} {ex_name}"):
+                            r = srv.request(method.upper(), path, ex["value"])  # checks the schema
+                            self.assertEqual(r.status, 200, r.body[:300])
+                            n += 1
+            self.assertGreaterEqual(n, 3)
+        finally:
+            self.assertEqual(srv.stop(), 0)
+
+
 class ContractTest(unittest.TestCase):
     def test_openapi_document(self):
         doc = CONTRACT.doc

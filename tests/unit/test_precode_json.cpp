@@ -147,6 +147,38 @@ TEST(PrecodeJson, EveryBadInputHasItsCodeAndPointer) {
        "/max_power_w"},
       {"per-UAV power negative", [](json& j) { j["uavs"][0]["max_power_w"] = -1; },
        ErrorCode::kOutOfRange, "/uavs/0/max_power_w"},
+      // Budgets and noise powers whose ratios overflow (P / Pmax, SNR) are out of range.
+      {"power denormal", [](json& j) { j["max_power_w"] = 5e-324; }, ErrorCode::kOutOfRange,
+       "/max_power_w"},
+      {"per-UAV power below a picowatt", [](json& j) { j["uavs"][0]["max_power_w"] = 1e-300; },
+       ErrorCode::kOutOfRange, "/uavs/0/max_power_w"},
+      {"bandwidth underflowing the noise power", [](json& j) { j["bandwidth_hz"] = 1e-320; },
+       ErrorCode::kOutOfRange, "/bandwidth_hz"},
+      {"bandwidth making the noise power tiny", [](json& j) { j["bandwidth_hz"] = 1e-280; },
+       ErrorCode::kOutOfRange, "/bandwidth_hz"},
+      {"PSD and bandwidth out of the noise range",
+       [](json& j) {
+         j.erase("bandwidth_hz");
+         j["noise_psd_dbm_hz"] = -249.0;
+         j["bandwidth_hz"] = 1e-3;
+       },
+       ErrorCode::kOutOfRange, "/bandwidth_hz"},
+      {"noise_dbm below noise_w's range",
+       [](json& j) {
+         j.erase("noise_psd_dbm_hz");
+         j.erase("bandwidth_hz");
+         j["noise_dbm"] = -300.0;
+       },
+       ErrorCode::kOutOfRange, "/noise_dbm"},
+      {"null for an optional member", [](json& j) { j["antennas"] = nullptr; },
+       ErrorCode::kInvalidType, "/antennas"},
+      {"null for an option", [](json& j) { j["options"]["method"] = nullptr; },
+       ErrorCode::kInvalidType, "/options/method"},
+      {"null for a required member", [](json& j) { j["uavs"] = nullptr; }, ErrorCode::kInvalidType,
+       "/uavs"},
+      {"integer beyond 64 bits",
+       [](json& j) { j["options"]["max_iterations"] = 1.8446744073709552e19; },
+       ErrorCode::kOutOfRange, "/options/max_iterations"},
       {"capacity negative", [](json& j) { j["uavs"][0]["capacity"] = -1; }, ErrorCode::kOutOfRange,
        "/uavs/0/capacity"},
       {"position outside the box", [](json& j) { j["gts"][0]["position_m"][0] = 1e9; },

@@ -28,16 +28,22 @@ struct Range {
   bool hi_open = false;
 };
 
+/// How an ObjectReader takes a member that is JSON null: as a wrong type (requests: no schema
+/// of openapi.yaml allows null) or as absent (scenario files and responses, where null means
+/// "not set").
+enum class Nulls { kReject, kAbsent };
+
 /// A JSON object being read: required/optional members, and a check against unknown keys.
 class ObjectReader {
  public:
   /// Throws kInvalidType unless `j` is an object.
-  ObjectReader(const json& j, std::string pointer);
+  ObjectReader(const json& j, std::string pointer, Nulls nulls = Nulls::kReject);
   const std::string& pointer() const { return pointer_; }
   std::string at(std::string_view key) const { return child_pointer(pointer_, key); }
   bool has(std::string_view key) const;
   const json& required(std::string_view key) const;  ///< throws kMissingField
-  const json* optional(std::string_view key) const;  ///< null when absent (JSON null = absent)
+  const json* optional(
+      std::string_view key) const;  ///< nullptr when absent (or null, Nulls::kAbsent)
   /// Throws kUnknownField for any key not listed.
   void allow_only(std::initializer_list<std::string_view> keys) const;
 
@@ -52,6 +58,7 @@ class ObjectReader {
  private:
   const json& j_;
   std::string pointer_;
+  Nulls nulls_;
 };
 
 /// Scalar readers for array elements and other values already located.
