@@ -338,7 +338,11 @@ components:
           items: {type: array, items: {$ref: '#/components/schemas/ComplexVector'}}
     Precoder:
       type: object
-      description: One UAV's precoders; private has one vector per served GT (in served_gts order)
+      description: >-
+        One UAV's precoders; private has one vector per served GT, in the order of served_gts
+        when given (any order of the GTs the UAV serves), else in the assignment's order (the
+        response's served_gts). A response's uavs can be sent back as they are: eves must then
+        be the Eves in the UAV's coverage; power_w and common_secrecy_bps_hz are not used.
       required: [common, private]
       additionalProperties: false
       properties:

@@ -1,5 +1,6 @@
 #include "hetuav/api/precode_json.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -306,6 +307,46 @@ Precoders parse_precoders(const json& j, const std::string& ptr, const Precoding
                          " streams, expected one per served GT (" + std::to_string(n) + ")");
     for (std::size_t s = 0; s < n; ++s)
       out[uk].priv.push_back(read_vector(priv[s], child_pointer(u.at("private"), s), M, L));
+    // The response's own members, when a client sends them back. served_gts says which GT each
+    // private vector is for: it must name the GTs the UAV serves here (in any order; the vectors
+    // are taken in its order); eves must be the Eves in its coverage; the numbers are outputs
+    // (read for their type and range, not used).
+    if (const json* sg = u.optional("served_gts")) {
+      const std::string sp = u.at("served_gts");
+      const json& arr = read_array(*sg, sp, n, n);
+      std::vector<int> given;
+      for (std::size_t x = 0; x < arr.size(); ++x)
+        given.push_back(static_cast<int>(
+            read_integer(arr[x], child_pointer(sp, x), 0, std::max(0, problem.gts() - 1))));
+      std::vector<CVec> reordered(n);
+      for (std::size_t x = 0; x < n; ++x) {
+        const auto& served = problem.served[uk];
+        const auto at = std::find(served.begin(), served.end(), given[x]);
+        if (at == served.end() || std::count(given.begin(), given.end(), given[x]) != 1)
+          throw ApiError(ErrorCode::kInvalidAssignment, child_pointer(sp, x),
+                         "GT " + std::to_string(given[x]) + " at " + child_pointer(sp, x) +
+                             " is not one of the GTs UAV " + std::to_string(k) +
+                             " serves here, once each: " + json(served).dump());
+        reordered[static_cast<std::size_t>(at - served.begin())] = out[uk].priv[x];
+      }
+      out[uk].priv = std::move(reordered);
+    }
+    if (const json* ev = u.optional("eves")) {
+      const std::string ep = u.at("eves");
+      const std::vector<int> expected = problem.eves_of(k);
+      const json& arr = read_array(*ev, ep, 0, problem.channels.eve[uk].size());
+      std::vector<int> given;
+      for (std::size_t x = 0; x < arr.size(); ++x)
+        given.push_back(static_cast<int>(
+            read_integer(arr[x], child_pointer(ep, x), 0, std::numeric_limits<int>::max())));
+      std::sort(given.begin(), given.end());
+      if (given != expected)
+        throw ApiError(ErrorCode::kInvalidValue, ep,
+                       ep + " = " + json(given).dump() + " differs from the Eves in UAV " +
+                           std::to_string(k) + "'s coverage here: " + json(expected).dump());
+    }
+    u.opt_number("power_w", {0.0, std::numeric_limits<double>::max()});
+    u.opt_number("common_secrecy_bps_hz");
   }
   return out;
 }

@@ -101,6 +101,65 @@ TEST(PrecodeJson, AssignmentOrderIsTheOrderOfThePrivateVectors) {
             1e-3);
 }
 
+// A precoder sent back with the response's own members: served_gts orders the private vectors
+// (any order of the GTs the UAV serves), eves must be its coverage's, the numbers are checked.
+TEST(PrecodeJson, EvaluatedPrecodersMayCarryTheResponseMembers) {
+  json base = generated();
+  base.erase("options");
+  base["assignment"] = json::parse("[[0, 1], [2]]");
+  base["precoders"] = json::parse(R"([
+    {"common": [[0.5, 0], [0, 0]], "private": [[[3, 0], [0, 1]], [[1, 0], [0, -2]]]},
+    {"common": [[0, 0], [0, 0]], "private": [[[2, 0], [1, 0]]]}])");
+  const json plain = hetuav::api::evaluate_response(hetuav::api::parse_evaluate_request(base));
+  // The response's uavs as they are (served_gts, eves, power_w, common_secrecy_bps_hz).
+  json echoed = base;
+  echoed["precoders"] = plain["uavs"];
+  const json je = hetuav::api::evaluate_response(hetuav::api::parse_evaluate_request(echoed));
+  EXPECT_NEAR(je["objective_bps_hz"].get<double>(), plain["objective_bps_hz"].get<double>(), 1e-12);
+  // served_gts reversed with the vectors reversed: the same precoder, the same rates.
+  json reversed = echoed;
+  auto& u0 = reversed["precoders"][0];
+  std::swap(u0["private"][0], u0["private"][1]);
+  u0["served_gts"] = json::parse("[1, 0]");
+  const json jr = hetuav::api::evaluate_response(hetuav::api::parse_evaluate_request(reversed));
+  for (std::size_t i = 0; i < 3; ++i)
+    EXPECT_NEAR(jr["gts"][i]["secrecy_rate_bps_hz"].get<double>(),
+                plain["gts"][i]["secrecy_rate_bps_hz"].get<double>(), 1e-9)
+        << i;
+  // Members that contradict the problem are errors with their pointer.
+  struct Bad {
+    std::function<void(json&)> mutate;
+    ErrorCode code;
+    const char* pointer;
+  };
+  const std::vector<Bad> bad = {
+      {[](json& p) { p[0]["served_gts"] = json::parse("[0, 2]"); }, ErrorCode::kInvalidAssignment,
+       "/precoders/0/served_gts/1"},
+      {[](json& p) { p[0]["served_gts"] = json::parse("[0, 0]"); }, ErrorCode::kInvalidAssignment,
+       "/precoders/0/served_gts/0"},
+      {[](json& p) { p[0]["served_gts"] = json::parse("[0, 7]"); }, ErrorCode::kOutOfRange,
+       "/precoders/0/served_gts/1"},
+      {[](json& p) { p[0]["served_gts"] = json::parse("[0]"); }, ErrorCode::kInvalidDimension,
+       "/precoders/0/served_gts"},
+      {[](json& p) { p[1]["eves"] = json::array(); }, ErrorCode::kInvalidValue,
+       "/precoders/1/eves"},
+      {[](json& p) { p[0]["power_w"] = -1.0; }, ErrorCode::kOutOfRange, "/precoders/0/power_w"},
+      {[](json& p) { p[0]["common_secrecy_bps_hz"] = "x"; }, ErrorCode::kInvalidType,
+       "/precoders/0/common_secrecy_bps_hz"},
+  };
+  for (std::size_t c = 0; c < bad.size(); ++c) {
+    json j = echoed;
+    bad[c].mutate(j["precoders"]);
+    try {
+      hetuav::api::parse_evaluate_request(j);
+      ADD_FAILURE() << "case " << c << " accepted";
+    } catch (const ApiError& e) {
+      EXPECT_EQ(e.code(), bad[c].code) << "case " << c << ": " << e.what();
+      EXPECT_EQ(e.pointer(), bad[c].pointer) << "case " << c;
+    }
+  }
+}
+
 TEST(PrecodeJson, CliAnswersWithTheResponseShape) {
   std::ostringstream out;
   ASSERT_EQ(hetuav::cli::run_precode(generated().dump(), out), 0);
