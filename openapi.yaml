@@ -394,7 +394,16 @@ components:
       type: object
       additionalProperties: false
       properties:
-        method: {type: string, enum: [s2dc, mrt, zf, direct], default: s2dc}
+        method:
+          type: string
+          enum: [s2dc, mrt, zf, direct]
+          default: s2dc
+          description: >-
+            s2dc and direct refuse (400 too_many, pointer /options/method) a problem whose
+            convex step is too large to stop within a deadline: size = sum over the rate rows
+            (per served GT 3, per Eve of its UAV 2 + the UAV's served GTs) of the streams that
+            row hears (its UAV's and those of every UAV covering the node) x M^2, plus M^4 per
+            stream; at most 2e7 with M = 2 and 1e6 otherwise
         max_iterations: {type: integer, minimum: 1, maximum: 1000, default: 30}
         tolerance: {type: number, minimum: 0, maximum: 1, default: 1.0e-4}
         deadline_ms:

@@ -277,6 +277,21 @@ PrecodeRequest parse_precode_request(const json& j, const RequestLimits& L) {
     req.options.tolerance = orr.number_or("tolerance", 1e-4, {0.0, 1.0, true, true});
     req.options.deadline_ms = orr.opt_number("deadline_ms", {0.0, L.max_deadline_ms, true, false});
   }
+  // The optimising methods cannot stop inside a convex step, whose memory and time grow with
+  // its size: bounded here so that a request returns within its deadline plus about a second.
+  if (req.method == "s2dc" || req.method == "direct") {
+    const int M = req.problem.antennas;
+    const double size = convex_step_size(req.problem);
+    const double cap = M == 2 ? L.max_convex_step_m2 : L.max_convex_step;
+    if (size > cap) {
+      std::ostringstream msg;
+      msg << "method " << req.method << ": a convex step of this problem has size " << size
+          << " (served GTs and Eve links x the streams each hears x M^2, plus M^4 per stream), "
+          << "above the limit " << cap << " for M " << (M == 2 ? "= 2" : "!= 2")
+          << "; serve fewer GTs (assignment), use fewer antennas, or use mrt or zf";
+      throw ApiError(ErrorCode::kTooMany, "/options/method", msg.str());
+    }
+  }
   // Warm start: the shapes of the response's uavs, against the assignment in force.
   if (const json* w = r.optional("warm_start")) {
     ObjectReader wr(*w, r.at("warm_start"));

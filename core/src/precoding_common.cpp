@@ -5,6 +5,7 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <numbers>
@@ -175,20 +176,40 @@ void project_power(std::vector<CMat>& streams) {
 // each UAV that violates it, scale its common stream down (bisection; 0 always satisfies it).
 void repair_common(const PrecodingProblem& problem, Precoders& pc, Evaluation& ev) {
   constexpr double kTol = 1e-9;
+  StreamGains gains;  // of pc, from the first repaired UAV on
   for (std::size_t k = 0; k < pc.size(); ++k) {
     auto violation = [&](const Evaluation& e) {
       return e.uavs[k].max_eve_common_rate - e.uavs[k].min_gt_common_rate;
     };
     if (problem.served[k].empty() || violation(ev) <= kTol) continue;
-    const CVec c = pc[k].common;
+    // Scaling UAV k's common vector by t scales its common SINR at its GTs and at its Eves by
+    // t^2 (the stream is in none of their denominators) and changes nothing else these rates
+    // depend on, so the bisection needs no evaluation (40 full evaluations per repaired UAV were
+    // most of the time of a 32-UAV request).
+    std::vector<double> gt_sinr, eve_sinr;
+    for (int i : problem.served[k])
+      gt_sinr.push_back(ev.gts[static_cast<std::size_t>(i)].common_sinr);
+    for (const EveLinkEval& l : ev.eve_links)
+      if (l.uav == static_cast<int>(k)) eve_sinr.push_back(l.common_sinr);
+    auto violation_at = [&](double t) {
+      double gt_min = std::numeric_limits<double>::infinity(), eve_max = 0.0;
+      for (double g : gt_sinr) gt_min = std::min(gt_min, std::log2(1.0 + t * t * g));
+      for (double e : eve_sinr) eve_max = std::max(eve_max, std::log2(1.0 + t * t * e));
+      return eve_max - gt_min;
+    };
     double lo = 0.0, hi = 1.0;
     for (int it = 0; it < 40; ++it) {
       const double mid = 0.5 * (lo + hi);
-      pc[k].common = mid * c;
-      (violation(evaluate(problem, pc)) <= kTol ? lo : hi) = mid;
+      (violation_at(mid) <= kTol ? lo : hi) = mid;
     }
-    pc[k].common = lo * c;
-    ev = evaluate(problem, pc);
+    pc[k].common *= lo;
+    // Only UAV k's stream gains changed (bit for bit what evaluate would compute).
+    if (gains.gt.empty()) {
+      gains = gains_of(problem, pc);
+    } else {
+      update_gains(problem, pc, static_cast<int>(k), gains);
+    }
+    ev = evaluate_gains(problem, gains);
   }
 }
 
@@ -378,23 +399,46 @@ int NlpBuilder::scalar(double lo, double hi, double start) {
 void NlpBuilder::add_affine(nlp::QuadLogRow& row, const Affine& a, double scale) const {
   // UAVs whose streams enter through T_k: those that appear enter through one channel with one
   // coefficient, and T_k (M^2 reals) minus the streams that do not appear is smaller than they.
-  std::vector<bool> through_total(total_.size(), false);
-  for (std::size_t k = 0; k < total_.size(); ++k) {
+  // One pass over the terms (a row of a large swarm has thousands, one loop per UAV over them
+  // was most of the time of building a 64-UAV surrogate): per UAV with a total, how many of its
+  // variable streams appear, the first, and whether all share its channel and coefficient.
+  const std::size_t KT = total_.size();
+  std::vector<int> count(KT, 0);
+  std::vector<const Affine::Term*> first(KT, nullptr);
+  std::vector<char> uniform(KT, 1);
+  for (const auto& t : a.terms) {
+    const auto k = static_cast<std::size_t>(t.k);
+    if (k >= KT || total_[k] < 0 || block(t.k, t.s) < 0) continue;
+    if (!first[k]) first[k] = &t;
+    uniform[k] = uniform[k] && t.h == first[k]->h && t.coef == first[k]->coef;
+    ++count[k];
+  }
+  std::vector<bool> through_total(KT, false);
+  bool any_total = false;
+  for (std::size_t k = 0; k < KT; ++k) {
     if (total_[k] < 0) continue;
-    int count = 0, variables = 0;
-    bool uniform = true;
-    const Affine::Term* first = nullptr;
-    for (const auto& t : a.terms) {
-      if (t.k != static_cast<int>(k) || block(t.k, t.s) < 0) continue;
-      if (!first) first = &t;
-      uniform = uniform && t.h == first->h && t.coef == first->coef;
-      ++count;
-    }
+    int variables = 0;
     for (int b : block_[k]) variables += b >= 0;
     const int M = np_.antennas;
-    if (!uniform || count * block_reals() <= M * M + (variables - count) * block_reals()) continue;
-    through_total[k] = true;
-    const CMat G = (scale * first->coef) * (*first->h * first->h->adjoint());
+    if (!uniform[k] || count[k] * block_reals() <= M * M + (variables - count[k]) * block_reals())
+      continue;
+    through_total[k] = any_total = true;
+  }
+  // Which streams of those UAVs appear (the others are subtracted from T_k).
+  std::vector<std::vector<char>> present(KT);
+  if (any_total) {
+    for (std::size_t k = 0; k < KT; ++k)
+      if (through_total[k]) present[k].assign(block_[k].size(), 0);
+    for (const auto& t : a.terms) {
+      const auto k = static_cast<std::size_t>(t.k);
+      if (k < KT && through_total[k] && static_cast<std::size_t>(t.s) < present[k].size())
+        present[k][static_cast<std::size_t>(t.s)] = 1;
+    }
+  }
+  for (std::size_t k = 0; k < KT; ++k) {
+    if (!through_total[k]) continue;
+    const int M = np_.antennas;
+    const CMat G = (scale * first[k]->coef) * (*first[k]->h * first[k]->h->adjoint());
     std::vector<double> c(static_cast<std::size_t>(M * M));
     nlp::trace_coefficients(G, c.data());
     for (std::size_t e = 0; e < c.size(); ++e)
@@ -402,10 +446,7 @@ void NlpBuilder::add_affine(nlp::QuadLogRow& row, const Affine& a, double scale)
     for (std::size_t s = 0; s < block_[k].size(); ++s) {  // minus the streams it lacks
       const int b = block_[k][s];
       if (b < 0) continue;
-      const bool present = std::any_of(a.terms.begin(), a.terms.end(), [&](const Affine::Term& t) {
-        return t.k == static_cast<int>(k) && t.s == static_cast<int>(s);
-      });
-      if (!present) row.quad.emplace_back(b, -in_block(b, G));
+      if (!present[k][s]) row.quad.emplace_back(b, -in_block(b, G));
     }
   }
   for (const auto& t : a.terms) {

@@ -8,6 +8,37 @@
 
 namespace hetuav {
 
+double convex_step_size(const PrecodingProblem& problem) {
+  const std::size_t K = static_cast<std::size_t>(problem.uavs());
+  const std::size_t N = static_cast<std::size_t>(problem.gts());
+  const std::size_t E = static_cast<std::size_t>(problem.eves());
+  std::vector<double> streams(K, 0.0);  // streams of each UAV that transmits
+  for (std::size_t k = 0; k < K; ++k)
+    if (!problem.served[k].empty())
+      streams[k] = 1.0 + static_cast<double>(problem.served[k].size());
+  auto heard = [&](const Coverage& cov, std::size_t x, std::size_t own) {
+    double t = streams[own];
+    for (std::size_t kk = 0; kk < K; ++kk)
+      if (kk != own && cov[kk][x]) t += streams[kk];
+    return t;
+  };
+  double terms = 0.0;
+  for (std::size_t k = 0; k < K; ++k) {
+    if (problem.served[k].empty()) continue;
+    for (int i : problem.served[k])
+      if (static_cast<std::size_t>(i) < N)
+        terms += 3.0 * heard(problem.gt_coverage, static_cast<std::size_t>(i), k);
+    for (std::size_t e = 0; e < E; ++e)
+      if (problem.eve_coverage[k][e])
+        terms += (2.0 + static_cast<double>(problem.served[k].size())) *
+                 heard(problem.eve_coverage, e, k);
+  }
+  double all_streams = 0.0;
+  for (double s : streams) all_streams += s;
+  const double M = problem.antennas;
+  return terms * M * M + all_streams * M * M * M * M;
+}
+
 std::vector<int> PrecodingProblem::eves_of(int k) const {
   std::vector<int> out;
   const auto& row = eve_coverage[static_cast<std::size_t>(k)];
@@ -173,6 +204,16 @@ double Evaluation::max_eve_private_rate(int k, std::size_t j) const {
   for (const auto& link : eve_links)
     if (link.uav == k) m = std::max(m, link.private_rate[j]);
   return m;
+}
+
+void update_gains(const PrecodingProblem& problem, const Precoders& precoders, int k,
+                  StreamGains& gains) {
+  const auto uk = static_cast<std::size_t>(k);
+  for (std::size_t i = 0; i < problem.channels.gt[uk].size(); ++i)
+    gains.gt[uk][i] = stream_gains(problem.channels.gt[uk][i], precoders[uk]);
+  for (std::size_t e = 0; e < problem.channels.eve[uk].size(); ++e)
+    gains.eve[uk][e] = stream_gains(problem.channels.eve[uk][e], precoders[uk]);
+  gains.power_w[uk] = precoders[uk].power();
 }
 
 Evaluation evaluate(const PrecodingProblem& problem, const Precoders& precoders) {

@@ -160,6 +160,52 @@ TEST(PrecodeJson, EvaluatedPrecodersMayCarryTheResponseMembers) {
   }
 }
 
+// convex_step_size by hand on generated(): UAV 0 (3 streams) covers GTs 0, 1 and the Eve, UAV 1
+// (2 streams) covers GTs 0, 2 and the Eve. Rows x streams heard: GT 0 3 x 5, GT 1 3 x 3, GT 2
+// 3 x 2, the Eve for UAV 0 (2 + 2) x 5 and for UAV 1 (2 + 1) x 5: 65 terms, x M^2 = 260, plus
+// 5 streams x M^4 = 80.
+TEST(PrecodeJson, ConvexStepSizeCountsRowsTimesStreamsHeard) {
+  json j = generated();
+  j["assignment"] = json::parse("[[0, 1], [2]]");
+  const auto req = hetuav::api::parse_precode_request(j);
+  EXPECT_DOUBLE_EQ(hetuav::convex_step_size(req.problem), 340.0);
+}
+
+// A problem whose convex step is too large for the optimising methods is refused before it is
+// solved (such requests held a solver worker for minutes); the closed-form methods still run.
+TEST(PrecodeJson, OptimisingMethodsRefuseOversizedSteps) {
+  json j = json::object();
+  j["antennas"] = 8;
+  j["uavs"] = json::array();
+  j["gts"] = json::array();
+  j["eves"] = json::array();
+  for (int k = 0; k < 6; ++k)
+    j["uavs"].push_back(
+        {{"position_m", {100 + 20 * k, 100, 100}}, {"coverage_m", 80}, {"capacity", 30}});
+  for (int i = 0; i < 180; ++i)
+    j["gts"].push_back({{"position_m", {60 + i % 150, 60 + i % 80, 0}}});
+  for (int e = 0; e < 24; ++e) j["eves"].push_back({{"position_m", {70 + 5 * e, 110, 0}}});
+  j["channel_seed"] = 1;
+  for (const char* method : {"s2dc", "direct"}) {
+    j["options"] = {{"method", method}};
+    try {
+      hetuav::api::parse_precode_request(j);
+      ADD_FAILURE() << method << " accepted";
+    } catch (const ApiError& e) {
+      EXPECT_EQ(e.code(), ErrorCode::kTooMany) << e.what();
+      EXPECT_EQ(e.pointer(), "/options/method");
+    }
+  }
+  j["options"] = {{"method", "mrt"}};
+  const auto req = hetuav::api::parse_precode_request(j);
+  EXPECT_GT(hetuav::convex_step_size(req.problem), hetuav::api::RequestLimits{}.max_convex_step);
+  // With the limit raised the same request is accepted.
+  hetuav::api::RequestLimits wide;
+  wide.max_convex_step = 1e12;
+  j["options"] = {{"method", "s2dc"}};
+  EXPECT_NO_THROW(hetuav::api::parse_precode_request(j, wide));
+}
+
 TEST(PrecodeJson, CliAnswersWithTheResponseShape) {
   std::ostringstream out;
   ASSERT_EQ(hetuav::cli::run_precode(generated().dump(), out), 0);

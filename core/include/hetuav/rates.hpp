@@ -41,6 +41,15 @@ struct PrecodingProblem {
   void validate() const;
 };
 
+/// Size of one convex step of the optimising precoders (S2DC's surrogate, the direct NLP): the
+/// number of (rate row, stream) channel terms of every rate of MODEL.md section 4, times M^2
+/// (each term is an M x M quadratic form in a stream's variables). Per served GT the rows of
+/// N, B and D; per Eve of its UAV Z, U and one Y per private stream; each row holds the streams
+/// of the UAVs whose coverage holds that node; plus M^4 per stream (the dense Hessian block of
+/// its M^2 variables). Memory and the time of building and solving one convex step grow with it
+/// (an upper bound: with M = 2 the total covariances shrink it by far).
+double convex_step_size(const PrecodingProblem& problem);
+
 /// Builds the problem of a slot from geometry, channels and an association.
 PrecodingProblem make_problem(const ModelParams& params, const std::vector<Uav>& uavs,
                               const std::vector<Vec2>& uav_positions,
@@ -116,6 +125,10 @@ struct StreamGains {
   std::vector<double> power_w;  ///< per UAV transmit power
 };
 StreamGains gains_of(const PrecodingProblem& problem, const Precoders& precoders);
+/// Recomputes UAV k's entries of `gains` (from gains_of of the same problem) after its
+/// precoders changed: the result equals gains_of(problem, precoders).
+void update_gains(const PrecodingProblem& problem, const Precoders& precoders, int k,
+                  StreamGains& gains);
 
 /// Evaluates every SINR and rate of MODEL.md section 4 for the given precoders.
 Evaluation evaluate(const PrecodingProblem& problem, const Precoders& precoders);

@@ -24,6 +24,12 @@ struct RequestLimits {
   double max_channel_abs = 1e6;   ///< |re|, |im| of any channel entry
   int max_iterations = 1000;
   double max_deadline_ms = 1e6;
+  /// Methods s2dc and direct: the largest convex_step_size (core/rates.hpp) of a problem, with
+  /// M = 2 and with any other M (the Cholesky form's steps are far denser). Measured on 2 cores
+  /// (README, "Request limits"): at these sizes one convex step takes about a second and a few
+  /// hundred MB; the largest requests the other bounds allow took minutes and GBs.
+  double max_convex_step_m2 = 2e7;
+  double max_convex_step = 1e6;
 };
 
 struct PrecodeRequest {
