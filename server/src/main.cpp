@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 #include <cerrno>
 #include <csignal>
+#include <cstdlib>
 #include <iostream>
 #include <thread>
 
@@ -67,7 +68,10 @@ int main(int argc, char** argv) {
           service.reload();
           continue;
         }
-        service.shutdown();  // SIGTERM, SIGINT, or 0 when the listener failed
+        // SIGTERM, SIGINT, or 0 when the listener failed. Requests still in flight after the
+        // drain timeout (a solve that does not end) would keep run() joining its workers: the
+        // process exits now, as the drain timeout promises.
+        if (service.shutdown() > 0) std::_Exit(0);
         return;
       }
     });

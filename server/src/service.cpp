@@ -591,9 +591,10 @@ bool Service::run() {
   return ok;
 }
 
-void Service::shutdown() {
+int Service::shutdown() {
   Impl& s = *impl_;
-  std::call_once(s.shutdown_once, [&s] {
+  int left = 0;
+  std::call_once(s.shutdown_once, [&s, &left] {
     s.metrics.ready = false;
     s.log->info("shutting down: readiness failed, draining (grace {} ms, timeout {} s)",
                 s.cfg.drain_grace_ms, s.cfg.drain_timeout_s);
@@ -617,10 +618,12 @@ void Service::shutdown() {
                                           static_cast<long long>(s.cfg.drain_timeout_s * 1e6));
     while (s.metrics.requests_in_flight > 0 && Clock::now() < until)
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    const int left = s.metrics.requests_in_flight;
+    left = s.metrics.requests_in_flight;
     if (left > 0) s.log->warn("drain timeout with {} requests in flight", left);
     s.log->info("stopped");
+    s.log->flush();
   });
+  return left;
 }
 
 bool Service::reload() {

@@ -428,6 +428,31 @@ class LifecycleTest(unittest.TestCase):
         finally:
             srv.stop()
 
+    def test_drain_timeout_ends_the_process_with_a_solve_in_flight(self):
+        # A solve that outlasts --drain-timeout-s must not keep the process alive after it
+        # (the drain gave up on it, so the process exits 0 at once).
+        srv = Server("--drain-grace-ms", "0", "--drain-timeout-s", "1")
+        try:
+            import random
+            rng = random.Random(1)
+            ents = lambda n, z: [{"position_m": [rng.uniform(0, 400), rng.uniform(0, 400), z]}
+                                 for _ in range(n)]
+            body = {"uavs": [dict(u, coverage_m=80, capacity=32) for u in ents(16, 100)],
+                    "gts": ents(512, 0), "eves": ents(64, 0), "channel_seed": 1,
+                    "options": {"method": "s2dc", "deadline_ms": 10000}}
+            t = threading.Thread(target=lambda: srv.post("/v1/precode", body, check=False, timeout=30),
+                                 daemon=True)
+            t.start()
+            time.sleep(1.5)
+            self.assertIsNone(srv.proc.poll())
+            t0 = time.monotonic()
+            srv.signal(signal.SIGTERM)
+            self.assertEqual(srv.proc.wait(timeout=30), 0)
+            self.assertLess(time.monotonic() - t0, 4.0)
+            self.assertIn("drain timeout with 1 requests in flight", srv.read_log())
+        finally:
+            srv.stop()
+
     def test_sigterm_under_load_drops_no_admitted_request(self):
         """Plan traffic on 8 connections and S2DC solves in flight when SIGTERM arrives. Every
         request the server admitted is answered and reaches its client: the server's access log

@@ -23,8 +23,9 @@ class Service {
   /// Serves until shutdown() completes (call bind() first). Returns false on a listen error.
   bool run();
   /// Fails readiness, waits for in-flight requests (bounded by the drain timeout) and stops
-  /// the listener. Safe from any thread, idempotent.
-  void shutdown();
+  /// the listener. Safe from any thread, idempotent. Returns the requests still in flight when
+  /// the drain timeout ended it (0 once drained; a later call returns 0).
+  int shutdown();
   /// Reloads policies and scenarios atomically: all files must load, otherwise nothing
   /// changes and false is returned (the old set keeps serving).
   bool reload();
