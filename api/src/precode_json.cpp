@@ -442,7 +442,7 @@ json problem_json(const ApiError& e) {
             {"title", std::string(info.title)},
             {"status", info.status},
             {"code", std::string(info.code)},
-            {"detail", e.what()}};
+            {"detail", e.detail()}};
   if (!e.pointer().empty()) j["pointer"] = e.pointer();
   return j;
 }

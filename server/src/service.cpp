@@ -391,7 +391,16 @@ struct Service::Impl {
       }
       std::size_t length = 0;
       if (has_len) {
+        // Differing Content-Length headers make the framing ambiguous (RFC 9112 6.3: an
+        // unrecoverable error); identical repeats are one value.
         const std::string v = req.get_header_value("Content-Length");
+        const std::size_t copies = req.get_header_value_count("Content-Length");
+        for (std::size_t c = 1; c < copies; ++c)
+          if (req.get_header_value("Content-Length", c) != v) {
+            send_problem_and_close(
+                res, ApiError(ErrorCode::kBadRequest, "", "conflicting Content-Length headers"));
+            return HR::Handled;
+          }
         if (v.empty() || v.size() > 19 ||
             !std::all_of(v.begin(), v.end(), [](unsigned char c) { return std::isdigit(c); })) {
           send_problem_and_close(

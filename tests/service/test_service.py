@@ -326,6 +326,11 @@ class ServiceTest(unittest.TestCase):
         r = self.srv.raw(b"POST /v1/precode HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
                          b"Content-Length: -5\r\n\r\n")
         self.assertEqual(r.status, 400)
+        # Two differing Content-Length headers: ambiguous framing, 400 and closed.
+        r = self.srv.raw(b"POST /v1/precode HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                         b"Content-Length: 2\r\nContent-Length: 20\r\n\r\n{}")
+        self.problem(r, 400, "bad_request")
+        self.assertEqual(r.headers.get("connection"), "close")
         # The server is still fine.
         self.assertEqual(self.srv.get("/livez").status, 200)
 

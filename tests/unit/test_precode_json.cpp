@@ -375,6 +375,18 @@ TEST(PrecodeJson, ProblemBodyIsRfc9457) {
   EXPECT_EQ(p["type"], "https://hetuav.dev/errors/invalid-json");
   EXPECT_TRUE(p["title"].is_string());
   EXPECT_TRUE(p["detail"].is_string());
+  // A NUL inside a key does not cut the detail short (it was built through a C string).
+  json j = example();
+  j[std::string("a\0b", 3)] = 1;
+  try {
+    hetuav::api::parse_precode_request(j);
+    ADD_FAILURE() << "accepted";
+  } catch (const ApiError& e) {
+    const json q = hetuav::api::problem_json(e);
+    EXPECT_EQ(q["pointer"], std::string("/a\0b", 4));
+    EXPECT_NE(q["detail"].get<std::string>().find("check the spelling"), std::string::npos)
+        << q["detail"];
+  }
 }
 
 }  // namespace

@@ -47,14 +47,17 @@ std::string error_type_uri(ErrorCode c);
 class ApiError : public std::runtime_error {
  public:
   ApiError(ErrorCode code, std::string pointer, const std::string& detail)
-      : std::runtime_error(detail), code_(code), pointer_(std::move(pointer)) {}
+      : std::runtime_error(detail), code_(code), pointer_(std::move(pointer)), detail_(detail) {}
   ErrorCode code() const { return code_; }
   const std::string& pointer() const { return pointer_; }
+  /// The whole detail (what() is a C string: it ends at a NUL a request's key or value holds).
+  const std::string& detail() const { return detail_; }
   int status() const { return error_info(code_).status; }
 
  private:
   ErrorCode code_;
   std::string pointer_;
+  std::string detail_;
 };
 
 }  // namespace hetuav::api
