@@ -83,11 +83,17 @@ long long read_integer(const json& j, const std::string& pointer, long long lo, 
   bool integral = j.is_number_integer() || j.is_number_unsigned();
   if (j.is_number_float()) {
     const double d = j.get<double>();
-    // Integers beyond 64 bits reach us as doubles: too large, not fractional.
-    if (std::isfinite(d) && std::floor(d) == d && std::fabs(d) >= 9.0e15)
-      throw ApiError(ErrorCode::kOutOfRange, pointer,
-                     describe(pointer) + " = " + fmt(d) + " is outside [" + std::to_string(lo) +
-                         ", " + std::to_string(hi) + "]");
+    // Integers beyond 64 bits reach us as doubles: too large (not fractional) when outside the
+    // range; inside it, a double this large is not an exact integer.
+    if (std::isfinite(d) && std::floor(d) == d && std::fabs(d) >= 9.0e15) {
+      if (d < static_cast<double>(lo) || d > static_cast<double>(hi))
+        throw ApiError(ErrorCode::kOutOfRange, pointer,
+                       describe(pointer) + " = " + fmt(d) + " is outside [" + std::to_string(lo) +
+                           ", " + std::to_string(hi) + "]");
+      throw ApiError(ErrorCode::kInvalidType, pointer,
+                     describe(pointer) + " must be an integer literal (" + fmt(d) +
+                         " is a floating-point number too large to be exact)");
+    }
     integral = std::isfinite(d) && std::floor(d) == d;
   }
   if (!integral)
