@@ -403,6 +403,7 @@ void NlpBuilder::add_affine(nlp::QuadLogRow& row, const Affine& a, double scale)
   // was most of the time of building a 64-UAV surrogate): per UAV with a total, how many of its
   // variable streams appear, the first, and whether all share its channel and coefficient.
   const std::size_t KT = total_.size();
+  const int M = np_.antennas;
   std::vector<int> count(KT, 0);
   std::vector<const Affine::Term*> first(KT, nullptr);
   std::vector<char> uniform(KT, 1);
@@ -419,7 +420,6 @@ void NlpBuilder::add_affine(nlp::QuadLogRow& row, const Affine& a, double scale)
     if (total_[k] < 0) continue;
     int variables = 0;
     for (int b : block_[k]) variables += b >= 0;
-    const int M = np_.antennas;
     if (!uniform[k] || count[k] * block_reals() <= M * M + (variables - count[k]) * block_reals())
       continue;
     through_total[k] = any_total = true;
@@ -437,7 +437,6 @@ void NlpBuilder::add_affine(nlp::QuadLogRow& row, const Affine& a, double scale)
   }
   for (std::size_t k = 0; k < KT; ++k) {
     if (!through_total[k]) continue;
-    const int M = np_.antennas;
     const CMat G = (scale * first[k]->coef) * (*first[k]->h * first[k]->h->adjoint());
     std::vector<double> c(static_cast<std::size_t>(M * M));
     nlp::trace_coefficients(G, c.data());

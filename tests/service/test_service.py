@@ -947,6 +947,18 @@ class DocsTest(unittest.TestCase):
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+def request_examples():
+    """(method, path, example name, request schema, example value) of every request example in
+    openapi.yaml."""
+    for path, item in CONTRACT.doc["paths"].items():
+        for method, op in item.items():
+            if not isinstance(op, dict) or "requestBody" not in op:
+                continue
+            content = op["requestBody"]["content"]["application/json"]
+            for name, ex in content.get("examples", {}).items():
+                yield method, path, name, content["schema"], ex["value"]
+
+
 class ExamplesTest(unittest.TestCase):
     def test_openapi_request_examples_are_answered(self):
         # Each request example of openapi.yaml, sent to a server with the shipped policies,
@@ -955,16 +967,11 @@ class ExamplesTest(unittest.TestCase):
         srv = Server(policies=os.path.join(repo, "policies"))
         try:
             n = 0
-            for path, item in CONTRACT.doc["paths"].items():
-                for method, op in item.items():
-                    if not isinstance(op, dict) or "requestBody" not in op:
-                        continue
-                    content = op["requestBody"]["content"]["application/json"]
-                    for ex_name, ex in content.get("examples", {}).items():
-                        with self.subTest(example=f"{method} {path} {ex_name}"):
-                            r = srv.request(method.upper(), path, ex["value"])  # checks the schema
-                            self.assertEqual(r.status, 200, r.body[:300])
-                            n += 1
+            for method, path, name, _, value in request_examples():
+                with self.subTest(example=f"{method} {path} {name}"):
+                    r = srv.request(method.upper(), path, value)  # checks the schema
+                    self.assertEqual(r.status, 200, r.body[:300])
+                    n += 1
             self.assertGreaterEqual(n, 3)
         finally:
             self.assertEqual(srv.stop(), 0)
@@ -989,14 +996,9 @@ class ContractTest(unittest.TestCase):
             for part in ref.split("/"):
                 self.assertIn(part, node, ref)
                 node = node[part]
-        for path, item in doc["paths"].items():
-            for method, op in item.items():
-                if not isinstance(op, dict) or "requestBody" not in op:
-                    continue
-                content = op["requestBody"]["content"]["application/json"]
-                for ex_name, ex in content.get("examples", {}).items():
-                    with self.subTest(example=f"{method} {path} {ex_name}"):
-                        CONTRACT.validate(content["schema"], ex["value"])
+        for method, path, name, schema, value in request_examples():
+            with self.subTest(example=f"{method} {path} {name}"):
+                CONTRACT.validate(schema, value)
 
     def test_contract_rejects_a_wrong_response(self):
         # The checker itself must be able to fail.
