@@ -206,6 +206,23 @@ TEST(PrecodeJson, OptimisingMethodsRefuseOversizedSteps) {
   EXPECT_NO_THROW(hetuav::api::parse_precode_request(j, wide));
 }
 
+// Integral doubles past 2^53 are not exact integers: invalid_type inside an integer field's
+// range (channel_seed: [0, 2^53]), out_of_range outside it.
+TEST(PrecodeJson, LargeIntegralDoublesInIntegerFields) {
+  for (const auto& [value, code] : std::vector<std::pair<double, ErrorCode>>{
+           {9.004e15, ErrorCode::kInvalidType}, {1e16, ErrorCode::kOutOfRange}}) {
+    json j = generated();
+    j["channel_seed"] = value;
+    try {
+      hetuav::api::parse_precode_request(j);
+      ADD_FAILURE() << value << " accepted";
+    } catch (const ApiError& e) {
+      EXPECT_EQ(e.code(), code) << value << ": " << e.what();
+      EXPECT_EQ(e.pointer(), "/channel_seed");
+    }
+  }
+}
+
 TEST(PrecodeJson, CliAnswersWithTheResponseShape) {
   std::ostringstream out;
   ASSERT_EQ(hetuav::cli::run_precode(generated().dump(), out), 0);
