@@ -1,6 +1,6 @@
 # hetuav-server image: Debian bookworm, multi-stage, slim non-root runtime.
 #   podman build --runtime runc --network host --build-arg BASE=localhost/bookworm:base \
-#     -t localhost/hetuav .            (../shared/tools/container-setup makes that base image)
+#     -t localhost/hetuav .            (scripts/fresh-check's header: a base image without a registry)
 #   docker build -t hetuav .          (where debian:bookworm-slim can be pulled)
 #   podman run --rm -p 8080:8080 localhost/hetuav
 # Configuration: HETUAV_* environment variables (hetuav-server --help). Health: the image's

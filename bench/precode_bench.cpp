@@ -1,5 +1,5 @@
 // hetuav-bench precode: per-slot precoding time and objective on the paper's scale scenarios,
-// printed beside the paper's MOSEK figures (../shared/spec/TARGETS.md).
+// printed beside the paper's MOSEK figures (docs/targets.md).
 //
 //   hetuav-bench [--slots N] [--seed S] [--scenarios scale-2,scale-4,...] [--methods s2dc,direct]
 //                [--motion random|expert] [--warm]

@@ -52,7 +52,7 @@ set(HETUAV_SERVICE_ENV
   HETUAV_SCENARIOS_DIR=${HETUAV_SCENARIOS_DIR}
   HETUAV_README=${PROJECT_SOURCE_DIR}/README.md)
 foreach(suite ServiceTest OverloadTest LifecycleTest ContractTest DocsTest ExamplesTest NginxTest
-    ContractProxyTest SolverFaultTest SlowClientTest)
+    ContractProxyTest SolverFaultTest SlowClientTest RunScriptTest)
   add_test(NAME service.${suite}
     COMMAND /usr/bin/python3 -m unittest -v test_service.${suite}
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/service)

@@ -183,11 +183,11 @@ void register_commands(CLI::App& app) {
   ep->add_flag("!--no-table", s.episode.table, "Print only the summary");
 
   auto* pc = app.add_subcommand(
-      "precode", "Read a /v1/precode request (JSON) and print its response (see API.md)");
+      "precode", "Read a /v1/precode request (JSON) and print its response (see docs/api.md)");
   pc->add_option("--input", s.precode_input, "Request file (default: stdin)");
 
   auto* pl = app.add_subcommand(
-      "plan", "Read a /v1/plan request (JSON) and print each UAV's next action (see API.md)");
+      "plan", "Read a /v1/plan request (JSON) and print each UAV's next action (see docs/api.md)");
   pl->add_option("--input", s.plan_input, "Request file (default: stdin)");
   pl->add_option("--policies", s.policies_dir, "Directory of policy files")->required();
 

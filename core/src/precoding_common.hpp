@@ -82,7 +82,7 @@ struct Affine {
   Affine without(int k, int s) const;
 };
 
-/// The arguments of the logs of every rate of MODEL.md section 4 (noise 1):
+/// The arguments of the logs of every rate of docs/model.md sections 6-7 (noise 1):
 /// GT i of UAV k: N = 1 + own privates + interference, B = N + common, D = N - own private;
 /// Eve e of UAV k: Z = 1 + privates + interference, U = Z + common, Y = U - private j.
 /// Silent UAVs contribute nothing; streams that are not variables simply carry zero factors.

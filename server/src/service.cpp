@@ -54,7 +54,11 @@ struct RequestContext {
 };
 thread_local RequestContext t_ctx;
 
-std::string dump(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
+// A JSON response body: compact, and ending with a newline so that a shell prompt after
+// `curl` starts on its own line (and line-oriented tools see one complete line).
+std::string dump(const json& j) {
+  return j.dump(-1, ' ', false, json::error_handler_t::replace) + '\n';
+}
 
 double seconds_since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();

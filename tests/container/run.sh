@@ -2,20 +2,21 @@
 # Builds the Dockerfile with podman and checks the image: it starts as a non-root user, its
 # HEALTHCHECK command (hetuav-server --probe /readyz) passes, it answers /v1/precode, and SIGTERM
 # stops it with exit code 0. Exits 77 (skipped) where podman cannot build or run containers
-# (run ../shared/tools/container-setup first on this sandbox), or unless HETUAV_CONTAINER_TEST=1
-# (the build takes several minutes).
+# from HETUAV_CONTAINER_BASE (default debian:bookworm-slim; scripts/fresh-check's header says how
+# to make a local one without a registry), or unless HETUAV_CONTAINER_TEST=1 (the build takes
+# several minutes).
 set -euo pipefail
 src=$1
+base=${HETUAV_CONTAINER_BASE:-debian:bookworm-slim}
 if [[ "${HETUAV_CONTAINER_TEST:-0}" != 1 ]]; then
   echo "container test skipped: set HETUAV_CONTAINER_TEST=1 to build and run the image"
   exit 77
 fi
 if ! command -v podman >/dev/null || ! podman --runtime runc run --rm --network none \
-    "${HETUAV_CONTAINER_BASE:-localhost/bookworm:base}" true >/dev/null 2>&1; then
-  echo "container test skipped: podman cannot run containers here (see ../shared/tools/container-setup)"
+    "$base" true >/dev/null 2>&1; then
+  echo "container test skipped: podman cannot run $base here (see scripts/fresh-check)"
   exit 77
 fi
-base=${HETUAV_CONTAINER_BASE:-localhost/bookworm:base}
 tag=localhost/hetuav:test
 podman build --runtime runc --network host --build-arg BASE="$base" -t "$tag" "$src" >/dev/null
 port=$((20000 + RANDOM % 20000))

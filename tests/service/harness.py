@@ -43,13 +43,16 @@ class Contract:
                 return template, item.get(method.lower())
         return None, None
 
-    def check_response(self, method, path, status, content_type, body):
-        """Raises AssertionError when the response is not what openapi.yaml documents."""
+    def check_response(self, method, path, status, content_type, body, final_newline=True):
+        """Raises AssertionError when the response is not what openapi.yaml documents (and, with
+        final_newline, when a JSON body does not end with a newline: hetuav-server's own, not a
+        proxy's that re-serialises it)."""
         template, op = self.operation(method, path.split("?")[0])
         if op is None:
             # Unknown routes and methods answer problem+json with 404/405.
             assert status in (404, 405), f"{method} {path}: undocumented route gave {status}"
             assert content_type == "application/problem+json", content_type
+            assert not final_newline or body.endswith(b"\n"), f"{method} {path}: no final newline"
             self.validate({"$ref": "#/components/schemas/Problem"}, json.loads(body))
             return
         responses = op["responses"]
@@ -62,6 +65,9 @@ class Contract:
         base = (content_type or "").split(";")[0].strip()
         assert base in content, f"{method} {template} {status}: content type {content_type!r} not documented"
         if base.endswith("json"):
+            # A JSON body ends with a newline, so that a shell prompt after curl starts a line.
+            assert not final_newline or body.endswith(b"\n"), \
+                f"{method} {template} {status}: body does not end with a newline"
             self.validate(content[base]["schema"], json.loads(body))
 
 
@@ -92,6 +98,8 @@ def free_port():
 class Server:
     """The real binary on an ephemeral port; stopped with SIGTERM (exit code kept)."""
 
+    final_newline = True  # hetuav-server ends every JSON body with one
+
     def __init__(self, *extra, policies=POLICY_DIR, env=None):
         self.dir = tempfile.mkdtemp(prefix="hetuav-svc-")
         port_file = os.path.join(self.dir, "port")
@@ -111,6 +119,28 @@ class Server:
         with open(port_file) as f:
             self.port = int(f.read().strip())
         self.wait_ready()
+
+    @classmethod
+    def from_command(cls, command, port, env=None, timeout=20):
+        """A server started by another command (scripts/run, say) that serves on `port`."""
+        self = cls.__new__(cls)
+        self.dir = tempfile.mkdtemp(prefix="hetuav-svc-")
+        self.log_path = os.path.join(self.dir, "server.log")
+        self.log = open(self.log_path, "wb")
+        self.proc = subprocess.Popen(command, stdout=self.log, stderr=subprocess.STDOUT,
+                                     env={**os.environ, **(env or {})})
+        self.port = port
+        end = time.time() + timeout
+        while True:
+            try:
+                self.wait_ready(timeout=0.5)
+                return self
+            except RuntimeError:
+                if self.proc.poll() is not None:
+                    raise RuntimeError(f"{command[0]} exited {self.proc.returncode}: {self.read_log()}")
+                if time.time() > end:
+                    self.stop()
+                    raise RuntimeError(f"{command[0]} did not serve on {port}: {self.read_log()}")
 
     def wait_ready(self, timeout=10):
         end = time.time() + timeout
@@ -144,7 +174,8 @@ class Server:
         finally:
             conn.close()
         if check:
-            CONTRACT.check_response(method, path, resp.status, resp.content_type, resp.body)
+            CONTRACT.check_response(method, path, resp.status, resp.content_type, resp.body,
+                                    final_newline=self.final_newline)
         return resp
 
     def get(self, path, **kw):
@@ -177,14 +208,17 @@ class Server:
         headers = [tuple(x.strip() for x in l.split(":", 1)) for l in lines[1:] if ":" in l]
         resp = Response(status, headers, rest)
         if check:
-            CONTRACT.check_response(method, path, resp.status, resp.content_type, resp.body)
+            CONTRACT.check_response(method, path, resp.status, resp.content_type, resp.body,
+                                    final_newline=self.final_newline)
         return resp
 
-    def through(self, port, proc, name, timeout=10, check=True):
+    def through(self, port, proc, name, timeout=10, check=True, final_newline=True):
         """A view of this server through a proxy (nginx, prism) listening on `port`, once the
-        proxy answers /livez; fails if the proxy process `proc` exits first."""
+        proxy answers /livez; fails if the proxy process `proc` exits first. final_newline=False
+        for a proxy that re-serialises JSON bodies."""
         front = copy.copy(self)
         front.port = port
+        front.final_newline = final_newline
         end = time.time() + timeout
         while True:
             try:

@@ -606,6 +606,42 @@ class LifecycleTest(unittest.TestCase):
             self.assertIn(b"inference_threads must be in [1, 64]", p.stderr)
 
 
+class RunScriptTest(unittest.TestCase):
+    """scripts/run sets its defaults (host, port, the demo policies) only where the caller gave
+    none: the caller's flags and HETUAV_* variables win (the script runs the built server,
+    HETUAV_SERVER_BIN, instead of building one)."""
+
+    ROOT = os.path.dirname(os.path.abspath(os.environ.get("HETUAV_README", "../../README.md")))
+
+    def run_script(self, *args, env=None, port):
+        env = {"HETUAV_SERVER_BIN": os.environ.get("HETUAV_SERVER_BIN", "build/bin/hetuav-server"),
+               "HETUAV_SCENARIOS_DIR": SCENARIOS_DIR, **(env or {})}
+        return Server.from_command([os.path.join(self.ROOT, "scripts", "run"), *args], port, env=env)
+
+    def assert_serves_the_test_policy(self, srv):
+        names = [p["name"] for p in srv.get("/v1/policies").json()["policies"]]
+        self.assertEqual(names, ["testpol"])
+        self.assertEqual(srv.stop(), 0)
+
+    def test_flags_override_the_defaults(self):
+        port = free_port()
+        srv = self.run_script("--port", str(port), "--policies", POLICY_DIR, port=port)
+        self.assert_serves_the_test_policy(srv)
+
+    def test_variables_override_the_defaults(self):
+        port = free_port()
+        srv = self.run_script(env={"HETUAV_PORT": str(port), "HETUAV_POLICIES_DIR": POLICY_DIR}, port=port)
+        self.assert_serves_the_test_policy(srv)
+
+    def test_a_flag_beats_its_variable(self):
+        port, other = free_port(), free_port()
+        srv = self.run_script("--port", str(port), "--policies=" + POLICY_DIR,
+                              env={"HETUAV_PORT": str(other)}, port=port)
+        with self.assertRaises(OSError):
+            socket.create_connection(("127.0.0.1", other), timeout=1).close()
+        self.assert_serves_the_test_policy(srv)
+
+
 NGINX = "/usr/sbin/nginx"
 
 
@@ -870,9 +906,9 @@ class ContractProxyTest(unittest.TestCase):
         import re
         import subprocess
         root = os.path.dirname(os.path.abspath(os.environ.get("HETUAV_README", "../../README.md")))
-        prism = os.path.join(root, "tools", "node", "node_modules", ".bin", "prism")
-        if not os.path.exists(prism):
-            self.skipTest("prism is not installed (scripts/setup installs it into tools/node)")
+        prism = os.path.join(root, "tools", "npm", "node_modules", ".bin", "prism")
+        self.assertTrue(os.path.exists(prism),
+                        f"{prism} is missing: scripts/setup installs it (npm ci in tools/npm)")
         srv = Server("--no-access-log")
         port = free_port()
         log = open(os.path.join(srv.dir, "prism.log"), "w+")
@@ -880,7 +916,7 @@ class ContractProxyTest(unittest.TestCase):
                                  f"http://127.0.0.1:{srv.port}", "--errors", "-h", "127.0.0.1", "-p", str(port)],
                                 stdout=log, stderr=subprocess.STDOUT)
         try:
-            front = srv.through(port, proc, "prism", timeout=60, check=False)
+            front = srv.through(port, proc, "prism", timeout=60, check=False, final_newline=False)
             pre = front.post("/v1/precode", SMALL)
             calls = [
                 ("GET", "/livez", None), ("GET", "/readyz", None), ("GET", "/metrics", None),
@@ -911,34 +947,33 @@ class DocsTest(unittest.TestCase):
     """The README's curl examples run against a live server and answer what they say."""
 
     def test_readme_curl_examples(self):
-        import re
         import subprocess
+        import sys
         readme = os.environ.get("HETUAV_README", "../../README.md")
-        with open(readme, encoding="utf-8") as f:
-            text = f.read()
-        block = text.split("<!-- curl-examples:begin -->")[1].split("<!-- curl-examples:end -->")[0]
-        examples = re.findall(r"(curl .*?)#\s*->\s*(\d{3})", block, flags=re.S)
+        root = os.path.dirname(os.path.abspath(readme))
+        sys.path.insert(0, os.path.join(root, "scripts", "py"))
+        import readme_examples
+        examples = readme_examples.examples(readme)
         self.assertGreaterEqual(len(examples), 9)
         tmp = tempfile.mkdtemp(prefix="hetuav-demo-")
-        make = os.path.join(os.path.dirname(os.path.abspath(readme)), "scripts", "py", "make_policy.py")
+        make = os.path.join(root, "scripts", "py", "make_policy.py")
         subprocess.run(["/usr/bin/python3", make, tmp, "demo-random", "--seed", "7", "--agents", "1",
                         "--uavs", "4"], check=True, capture_output=True)
         srv = Server(policies=tmp)
         try:
             seen = set()
             for cmd, expected in examples:
-                cmd = cmd.strip().replace("http://127.0.0.1:8080", f"http://127.0.0.1:{srv.port}")
                 url = re.search(r"http://127\.0\.0\.1:\d+(\S*)", cmd).group(1)
                 method = "POST" if "-X POST" in cmd else "GET"
                 seen.add(url)
                 with self.subTest(cmd=cmd[:80]):
-                    p = subprocess.run(["bash", "-c", cmd + " -w '\\n%{http_code} %{content_type}'"],
-                                       capture_output=True, timeout=60)
-                    self.assertEqual(p.returncode, 0, p.stderr)
-                    body, _, tail = p.stdout.rpartition(b"\n")
-                    status, _, ctype = tail.decode().partition(" ")
+                    rc, status, ctype, body, err = readme_examples.run(cmd, f"http://127.0.0.1:{srv.port}")
+                    self.assertEqual(rc, 0, err)
                     self.assertEqual(status, expected, body[:300])
-                    CONTRACT.check_response(method, url, int(status), ctype, body)
+                    CONTRACT.check_response(method, url, status, ctype, body)
+                    if status == 200 and ctype.startswith("application/json"):
+                        # An example shows an answer worth having: a feasible evaluation.
+                        self.assertNotEqual(json.loads(body).get("feasible"), False, body[:300])
             for route in ["/livez", "/readyz", "/metrics", "/v1/precode", "/v1/plan", "/v1/evaluate",
                           "/v1/policies"]:
                 self.assertIn(route, seen)
@@ -986,7 +1021,7 @@ class ContractTest(unittest.TestCase):
         for name, schema in doc["components"]["schemas"].items():
             with self.subTest(schema=name):
                 cls.check_schema(schema)
-        # Every route of API.md is described, every $ref resolves, every example validates.
+        # Every route of docs/api.md is described, every $ref resolves, every example validates.
         for path in ["/v1/precode", "/v1/plan", "/v1/evaluate", "/v1/policies", "/livez", "/readyz", "/metrics"]:
             self.assertIn(path, doc["paths"])
         text = json.dumps(doc)
@@ -1003,11 +1038,14 @@ class ContractTest(unittest.TestCase):
     def test_contract_rejects_a_wrong_response(self):
         # The checker itself must be able to fail.
         with self.assertRaises(Exception):
-            CONTRACT.check_response("GET", "/livez", 200, "application/json", b'{"status": 1}')
+            CONTRACT.check_response("GET", "/livez", 200, "application/json", b'{"status": 1}\n')
         with self.assertRaises(Exception):
-            CONTRACT.check_response("POST", "/v1/plan", 200, "application/json", b'{"policy": "x"}')
+            CONTRACT.check_response("POST", "/v1/plan", 200, "application/json", b'{"policy": "x"}\n')
         with self.assertRaises(AssertionError):
-            CONTRACT.check_response("GET", "/livez", 418, "application/json", b'{}')
+            CONTRACT.check_response("GET", "/livez", 418, "application/json", b'{}\n')
+        with self.assertRaisesRegex(AssertionError, "newline"):
+            CONTRACT.check_response("GET", "/livez", 200, "application/json", b'{"status": "ok"}')
+        CONTRACT.check_response("GET", "/livez", 200, "application/json", b'{"status": "ok"}\n')
 
 
 if __name__ == "__main__":

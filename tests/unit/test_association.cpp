@@ -1,4 +1,4 @@
-// Coverage and greedy association (MODEL.md section 3), checked property by property over many
+// Coverage and greedy association (docs/model.md section 5), checked property by property over many
 // random scenarios.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// Channel model against hand calculations (MODEL.md section 2).
+// Channel model against hand calculations (docs/model.md section 4).
 #include <gtest/gtest.h>
 
 #include <cmath>

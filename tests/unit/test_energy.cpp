@@ -1,4 +1,4 @@
-// Propulsion power against an independent hand calculation (MODEL.md section 6).
+// Propulsion power against an independent hand calculation (docs/model.md section 9).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -37,7 +37,7 @@ TEST(Energy, MatchesHandCalculation) {
 }
 
 // The issue expects the minimum "near 10.2 m/s". That figure belongs to Zeng et al.'s fuselage
-// drag ratio d0 = 0.6; with the paper's d0 = 0.3 (MODEL.md) the minimum moves to 12.01 m/s.
+// drag ratio d0 = 0.6; with the paper's d0 = 0.3 (docs/model.md) the minimum moves to 12.01 m/s.
 // Both are pinned against a brute-force scan of the hand formula (1 mm/s grid, in Python:
 // d0 = 0.3 -> 12.012 m/s, 119.821 W; d0 = 0.6 -> 10.213 m/s, 126.007 W).
 constexpr double kMinSpeedTol = 0.01;  // m/s

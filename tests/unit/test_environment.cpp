@@ -1,4 +1,4 @@
-// The episode environment (MODEL.md section 7).
+// The episode environment (docs/model.md section 10).
 #include <gtest/gtest.h>
 
 #include "hetuav/energy.hpp"

@@ -14,7 +14,7 @@ using hetuav::api::ApiError;
 using hetuav::api::ErrorCode;
 using nlohmann::json;
 
-// The example request of API.md.
+// A request with every optional member: given channels, assignment, warm start, options.
 json example() {
   return json::parse(R"({
     "antennas": 2, "max_power_w": 35.0, "noise_psd_dbm_hz": -170.0, "bandwidth_hz": 1.0e6,

@@ -1,4 +1,4 @@
-// The RSMA evaluator against SINRs computed by hand (MODEL.md section 4).
+// The RSMA evaluator against SINRs computed by hand (docs/model.md sections 6-7).
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -24,7 +24,7 @@ namespace {
 using hetuav::CVec;
 
 constexpr double kCapacityRelTol = 0.01;  // the 1 %
-constexpr double kRankTol = 1e-3;         // MODEL.md: residual <= 1e-3 at convergence
+constexpr double kRankTol = 1e-3;         // docs/model.md: residual <= 1e-3 at convergence
 constexpr double kMonotoneSlack = 1e-7;   // relative, solver accuracy
 
 // A random single-UAV problem with model path loss: GT 10-100 m away, Eve 10-250 m away.
@@ -141,7 +141,7 @@ TEST(S2dc, PenalisedObjectiveNeverDecreasesAndBeatsMatchedFilter) {
     EXPECT_TRUE(r.evaluation.power_ok(1e-9));
     EXPECT_TRUE(r.evaluation.common_constraint_ok(1e-6))
         << "instance " << t << " violation " << r.evaluation.common_violation;
-    // MODEL.md: rank one at convergence (an answer cut off by the iteration budget may come
+    // docs/model.md: rank one at convergence (an answer cut off by the iteration budget may come
     // from an iterate of higher rank whose rank-one recovery was the best so far).
     if (r.status == hetuav::PrecodeStatus::kConverged) {
       ++converged;

@@ -1,4 +1,4 @@
-// The discrete action encoding (MODEL.md section 7), kept in one place.
+// The discrete action encoding (docs/model.md section 10), kept in one place.
 #pragma once
 
 #include <array>

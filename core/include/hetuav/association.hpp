@@ -1,4 +1,4 @@
-// Coverage and greedy association (MODEL.md sections 1 and 3).
+// Coverage and greedy association (docs/model.md sections 3 and 5).
 #pragma once
 
 #include <optional>

@@ -1,4 +1,4 @@
-// Air-to-ground channel model (MODEL.md section 2).
+// Air-to-ground channel model (docs/model.md section 4).
 #pragma once
 
 #include <Eigen/Core>

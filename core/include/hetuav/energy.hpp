@@ -1,4 +1,4 @@
-// Propulsion power and slot energy (MODEL.md section 6).
+// Propulsion power and slot energy (docs/model.md section 9).
 #pragma once
 
 #include "hetuav/params.hpp"

@@ -1,4 +1,4 @@
-// The episode environment (MODEL.md section 7): reset / step with moves, area clipping,
+// The episode environment (docs/model.md section 10): reset / step with moves, area clipping,
 // collision reversion, association, precoding, rewards and per-slot metrics.
 #pragma once
 

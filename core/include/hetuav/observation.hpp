@@ -1,4 +1,4 @@
-// Observation encoding (MODEL.md section 7): one set of entity tokens per UAV, used by the
+// Observation encoding (docs/model.md section 10): one set of entity tokens per UAV, used by the
 // trainer and the service alike. One network therefore serves any number of UAVs, GTs and Eves.
 //
 // Token features (kTokenFeatures = 8), one row per entity:

@@ -1,11 +1,11 @@
-// Every parameter of the system model (../shared/spec/MODEL.md) with its default.
+// Every parameter of the system model (docs/model.md) with its default.
 #pragma once
 
 #include <optional>
 
 namespace hetuav {
 
-/// Rotary-wing propulsion model (MODEL.md section 6, Zeng-Xu-Zhang 2019).
+/// Rotary-wing propulsion model (docs/model.md section 9, Zeng-Xu-Zhang 2019).
 struct PropulsionParams {
   double d0 = 0.3;        ///< fuselage drag ratio
   double rho = 1.225;     ///< air density, kg/m^3
@@ -18,7 +18,7 @@ struct PropulsionParams {
   void validate() const;  ///< throws std::invalid_argument on a non-positive value
 };
 
-/// Air-to-ground channel model (MODEL.md section 2).
+/// Air-to-ground channel model (docs/model.md section 4).
 struct ChannelParams {
   double carrier_hz = 2.4e9;         ///< f_c
   double los_a = 9.61;               ///< S-curve a
@@ -40,7 +40,7 @@ struct ModelParams {
   double max_power_w = 35.0;  ///< Pmax (a UAV may override it)
   ChannelParams channel;
   PropulsionParams propulsion;
-  // Motion and decision process (MODEL.md section 7).
+  // Motion and decision process (docs/model.md section 10).
   double slot_s = 1.0;         ///< dt
   double v_min_mps = 4.0;      ///< smallest non-zero speed level
   double v_max_mps = 25.0;     ///< largest speed level

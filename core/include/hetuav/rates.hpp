@@ -1,4 +1,4 @@
-// The RSMA evaluator (MODEL.md section 4): the single source of truth for every SINR, rate,
+// The RSMA evaluator (docs/model.md sections 6-7): the single source of truth for every SINR, rate,
 // secrecy rate and the objective F. S2DC, the baselines, the service and the trainer all call it.
 #pragma once
 
@@ -42,12 +42,12 @@ struct PrecodingProblem {
 };
 
 /// Size of one convex step of the optimising precoders (S2DC's surrogate, the direct NLP): the
-/// number of (rate row, stream) channel terms of every rate of MODEL.md section 4, times M^2
-/// (each term is an M x M quadratic form in a stream's variables). Per served GT the rows of
-/// N, B and D; per Eve of its UAV Z, U and one Y per private stream; each row holds the streams
-/// of the UAVs whose coverage holds that node; plus M^4 per stream (the dense Hessian block of
-/// its M^2 variables). Memory and the time of building and solving one convex step grow with it
-/// (an upper bound: with M = 2 the total covariances shrink it by far).
+/// number of (rate row, stream) channel terms of every rate of docs/model.md sections 6-7, times
+/// M^2 (each term is an M x M quadratic form in a stream's variables). Per served GT the rows of N,
+/// B and D; per Eve of its UAV Z, U and one Y per private stream; each row holds the streams of the
+/// UAVs whose coverage holds that node; plus M^4 per stream (the dense Hessian block of its M^2
+/// variables). Memory and the time of building and solving one convex step grow with it (an upper
+/// bound: with M = 2 the total covariances shrink it by far).
 double convex_step_size(const PrecodingProblem& problem);
 
 /// Builds the problem of a slot from geometry, channels and an association.
@@ -130,7 +130,7 @@ StreamGains gains_of(const PrecodingProblem& problem, const Precoders& precoders
 void update_gains(const PrecodingProblem& problem, const Precoders& precoders, int k,
                   StreamGains& gains);
 
-/// Evaluates every SINR and rate of MODEL.md section 4 for the given precoders.
+/// Evaluates every SINR and rate of docs/model.md sections 6-7 for the given precoders.
 Evaluation evaluate(const PrecodingProblem& problem, const Precoders& precoders);
 /// The same from stream gains (shapes as gains_of produces; silent UAVs are ignored).
 Evaluation evaluate_gains(const PrecodingProblem& problem, const StreamGains& gains);

@@ -1,4 +1,4 @@
-// S2DC: the secrecy precoder of MODEL.md section 5 (SDR + difference-of-convex iterations +
+// S2DC: the secrecy precoder of docs/model.md section 8 (SDR + difference-of-convex iterations +
 // exact rank-one penalty), solving all UAVs jointly; each convex step is solved by Ipopt.
 //
 // Formulation (noise-normalised: h' = h sqrt(Pmax_k) / sigma, W' = W / Pmax_k, tr-budget 1):

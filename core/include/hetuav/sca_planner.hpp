@@ -7,7 +7,7 @@
 // Surrogate, for UAV k at q with current position p_k and GT set S_k:
 //   S_k(q) = w_sr sum_{i in S_k} [ log2(1 + rho_k g(|q - g_i|)) - log2(1 + rho_k g(|q - e_k|)) ]
 //            - w_ec dt P(|q - p_k| / dt) - w_cov sum_{i in S_k} max(0, |q - g_i| - C_k)^2 / C_k^2
-// with g the model's mean A2G path gain (LoS-probability weighted, MODEL.md section 2),
+// with g the model's mean A2G path gain (LoS-probability weighted, docs/model.md section 4),
 // rho_k = Pmax_k M / (|S_k| sigma^2) (matched-filter gain, power split over S_k), e_k the Eve
 // nearest q^l (re-chosen each iteration), P the rotary-wing power (section 6), w_sr and w_ec
 // the reward weights. S_k: UAVs in order of decreasing capacity x coverage claim up to their

@@ -1,4 +1,4 @@
-// Entities, scenarios and the documented hot-spot generator (MODEL.md sections 1 and 8).
+// Entities, scenarios and the documented hot-spot generator (docs/model.md section 3).
 #pragma once
 
 #include <Eigen/Core>

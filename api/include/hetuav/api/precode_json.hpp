@@ -1,4 +1,4 @@
-// JSON mapping of POST /v1/precode and POST /v1/evaluate (../shared/spec/API.md), shared by
+// JSON mapping of POST /v1/precode and POST /v1/evaluate (docs/api.md), shared by
 // the offline CLI, the service and the client.
 #pragma once
 

@@ -11,7 +11,7 @@ namespace hetuav::api {
 
 nlohmann::json scenario_to_json(const Scenario& s);
 /// Strict reader: unknown keys, wrong types and out-of-range values throw ApiError with the
-/// JSON pointer. Missing parameters take MODEL.md defaults. The result is validated.
+/// JSON pointer. Missing parameters take docs/model.md defaults. The result is validated.
 Scenario scenario_from_json(const nlohmann::json& j);
 
 /// Reads a scenario file; throws ApiError (bad content) or std::runtime_error (I/O).

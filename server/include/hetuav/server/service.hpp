@@ -1,4 +1,4 @@
-// hetuav-server: the HTTP service over the api mapping (routes of ../shared/spec/API.md and
+// hetuav-server: the HTTP service over the api mapping (routes of docs/api.md and
 // openapi.yaml). httplib stays inside the implementation.
 #pragma once
 
