@@ -10,10 +10,10 @@
 #include <cstdio>
 #include <memory>
 
-#include "hetuav/actor.hpp"
-#include "hetuav/random.hpp"
-#include "hetuav/scenario.hpp"
-#include "hetuav/worker_pool.hpp"
+#include "hetuav/model/random.hpp"
+#include "hetuav/model/scenario.hpp"
+#include "hetuav/policy/actor.hpp"
+#include "hetuav/runtime/worker_pool.hpp"
 #ifdef HETUAV_BENCH_TORCH
 #include "hetuav/train/nets.hpp"
 #endif

@@ -18,12 +18,12 @@
 #include <sstream>
 #include <tuple>
 
-#include "hetuav/baselines.hpp"
-#include "hetuav/environment.hpp"
-#include "hetuav/expert.hpp"
-#include "hetuav/population.hpp"
-#include "hetuav/s2dc.hpp"
-#include "hetuav/simple_policies.hpp"
+#include "hetuav/planning/environment.hpp"
+#include "hetuav/planning/expert.hpp"
+#include "hetuav/planning/simple_policies.hpp"
+#include "hetuav/precoding/baselines.hpp"
+#include "hetuav/precoding/s2dc.hpp"
+#include "hetuav/testing/population.hpp"
 
 namespace {
 

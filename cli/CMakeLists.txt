@@ -5,4 +5,4 @@ target_link_libraries(hetuav_cli PUBLIC hetuav::api CLI11::CLI11 PRIVATE hetuav_
 target_compile_definitions(hetuav_cli PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_SCENARIOS_DIR}")
 
 add_executable(hetuav main.cpp)
-target_link_libraries(hetuav PRIVATE hetuav_cli hetuav_warnings hetuav_allocator)
+target_link_libraries(hetuav PRIVATE hetuav_cli hetuav_process hetuav_warnings hetuav_allocator)

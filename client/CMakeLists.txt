@@ -14,7 +14,8 @@ target_include_directories(hetuav_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
 target_link_libraries(hetuav_sim PUBLIC hetuav_client PRIVATE hetuav_warnings)
 target_compile_definitions(hetuav_sim PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_SCENARIOS_DIR}")
 add_executable(hetuav-sim src/sim_main.cpp)
-target_link_libraries(hetuav-sim PRIVATE hetuav_sim CLI11::CLI11 hetuav_warnings hetuav_allocator)
+target_link_libraries(hetuav-sim PRIVATE hetuav_sim hetuav_process CLI11::CLI11 hetuav_warnings
+  hetuav_allocator)
 
 # Install: headers + static libraries of core, api and client, exported as hetuavClient.
 include(GNUInstallDirs)

@@ -16,5 +16,5 @@ target_compile_definitions(hetuav_server PRIVATE
   HETUAV_POLICIES_DIR="${HETUAV_POLICIES_DIR}" HETUAV_SCENARIOS_DIR="${HETUAV_SCENARIOS_DIR}")
 
 add_executable(hetuav-server src/main.cpp)
-target_link_libraries(hetuav-server PRIVATE hetuav_server hetuav_warnings hetuav_allocator)
+target_link_libraries(hetuav-server PRIVATE hetuav_server hetuav_process hetuav_warnings hetuav_allocator)
 install(TARGETS hetuav-server RUNTIME DESTINATION bin)

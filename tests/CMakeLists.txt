@@ -65,8 +65,8 @@ set_tests_properties(service.OverloadTest service.SlowClientTest PROPERTIES RUN_
 # Client library and harness against the in-process service.
 include(GoogleTest)
 add_executable(client_tests client/test_client.cpp)
-target_link_libraries(client_tests PRIVATE hetuav_sim hetuav_server hetuav_client GTest::gtest_main
-  hetuav_warnings)
+target_link_libraries(client_tests PRIVATE hetuav_sim hetuav_server hetuav_client hetuav_testing
+  hetuav_process GTest::gtest_main hetuav_warnings)
 target_compile_definitions(client_tests PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_SCENARIOS_DIR}"
   HETUAV_TEST_POLICY_DIR="${PROJECT_BINARY_DIR}/test-policies")
 gtest_discover_tests(client_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_policy)
@@ -84,9 +84,9 @@ set_tests_properties(container.build_and_run PROPERTIES SKIP_RETURN_CODE 77 TIME
 
 # Inference allocates nothing after warm-up (EIGEN_RUNTIME_NO_MALLOC on its own build of the
 # actor and the observation encoder, assertions on).
-add_executable(nomalloc_tests nomalloc/test_no_malloc.cpp ${PROJECT_SOURCE_DIR}/core/src/actor.cpp
-  ${PROJECT_SOURCE_DIR}/core/src/observation.cpp ${PROJECT_SOURCE_DIR}/core/src/worker_pool.cpp
-  ${PROJECT_SOURCE_DIR}/core/src/random.cpp)
+add_executable(nomalloc_tests nomalloc/test_no_malloc.cpp
+  ${PROJECT_SOURCE_DIR}/core/src/policy/actor.cpp ${PROJECT_SOURCE_DIR}/core/src/policy/observation.cpp
+  ${PROJECT_SOURCE_DIR}/core/src/runtime/worker_pool.cpp ${PROJECT_SOURCE_DIR}/core/src/model/random.cpp)
 target_include_directories(nomalloc_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/include)
 target_compile_definitions(nomalloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC
   EIGEN_MAX_ALIGN_BYTES=32 EIGEN_MAX_STATIC_ALIGN_BYTES=32)

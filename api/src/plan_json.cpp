@@ -4,11 +4,11 @@
 #include <chrono>
 #include <utility>
 
-#include "hetuav/actions.hpp"
 #include "hetuav/api/json_reader.hpp"
-#include "hetuav/codebook.hpp"
-#include "hetuav/random.hpp"
-#include "hetuav/worker_pool.hpp"
+#include "hetuav/model/random.hpp"
+#include "hetuav/policy/actions.hpp"
+#include "hetuav/precoding/codebook.hpp"
+#include "hetuav/runtime/worker_pool.hpp"
 
 namespace hetuav::api {
 namespace {

@@ -6,7 +6,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "hetuav/codebook.hpp"
+#include "hetuav/precoding/codebook.hpp"
 
 namespace hetuav::api {
 namespace {

@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "hetuav/api/json_reader.hpp"
-#include "hetuav/association.hpp"
+#include "hetuav/model/association.hpp"
 
 namespace hetuav::api {
 namespace {

@@ -13,8 +13,8 @@
 #include "hetuav/api/plan_json.hpp"
 #include "hetuav/api/precode_json.hpp"
 #include "hetuav/api/scenario_json.hpp"
-#include "hetuav/s2dc.hpp"
-#include "hetuav/simple_policies.hpp"
+#include "hetuav/planning/simple_policies.hpp"
+#include "hetuav/precoding/s2dc.hpp"
 
 #ifndef HETUAV_SCENARIOS_DIR
 #define HETUAV_SCENARIOS_DIR ""

@@ -23,7 +23,7 @@
 #include "hetuav/api/plan_json.hpp"
 #include "hetuav/api/precode_json.hpp"
 #include "hetuav/api/scenario_json.hpp"
-#include "hetuav/worker_pool.hpp"
+#include "hetuav/runtime/worker_pool.hpp"
 #include "metrics.hpp"
 
 // Last: <resolv.h>, which httplib pulls in, defines the macro _res that Eigen uses as a name.

@@ -1,11 +1,11 @@
-#include "hetuav/population.hpp"
+#include "hetuav/testing/population.hpp"
 
 #include <algorithm>
 #include <stdexcept>
 #include <vector>
 
-#include "hetuav/baselines.hpp"
-#include "hetuav/random_problem.hpp"
+#include "hetuav/precoding/baselines.hpp"
+#include "hetuav/testing/random_problem.hpp"
 
 namespace hetuav {
 namespace {

@@ -1,10 +1,10 @@
-#include "hetuav/random_problem.hpp"
+#include "hetuav/testing/random_problem.hpp"
 
 #include <cmath>
 #include <numbers>
 
-#include "hetuav/channel.hpp"
-#include "hetuav/random.hpp"
+#include "hetuav/model/channel.hpp"
+#include "hetuav/model/random.hpp"
 
 namespace hetuav {
 

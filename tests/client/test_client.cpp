@@ -13,12 +13,12 @@
 #include "hetuav/api/client_json.hpp"
 #include "hetuav/api/plan_json.hpp"
 #include "hetuav/api/scenario_json.hpp"
-#include "hetuav/baselines.hpp"
 #include "hetuav/client/client.hpp"
 #include "hetuav/client/sim.hpp"
-#include "hetuav/environment.hpp"
-#include "hetuav/random_problem.hpp"
+#include "hetuav/planning/environment.hpp"
+#include "hetuav/precoding/baselines.hpp"
 #include "hetuav/server/service.hpp"
+#include "hetuav/testing/random_problem.hpp"
 
 namespace {
 

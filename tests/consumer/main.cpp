@@ -1,8 +1,8 @@
 // toy_sim URL: one short paper-like episode whose precoding runs on the service.
 #include <hetuav/client/client.hpp>
-#include <hetuav/environment.hpp>
-#include <hetuav/scenario.hpp>
-#include <hetuav/simple_policies.hpp>
+#include <hetuav/model/scenario.hpp>
+#include <hetuav/planning/environment.hpp>
+#include <hetuav/planning/simple_policies.hpp>
 #include <iostream>
 #include <memory>
 

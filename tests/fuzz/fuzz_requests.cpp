@@ -11,7 +11,7 @@
 #include "hetuav/api/json_reader.hpp"
 #include "hetuav/api/plan_json.hpp"
 #include "hetuav/api/precode_json.hpp"
-#include "hetuav/precoder.hpp"
+#include "hetuav/precoding/precoder.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 1) return 0;

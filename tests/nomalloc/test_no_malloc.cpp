@@ -11,9 +11,9 @@
 #include <new>
 #include <random>
 
-#include "hetuav/actor.hpp"
-#include "hetuav/observation.hpp"
-#include "hetuav/worker_pool.hpp"
+#include "hetuav/policy/actor.hpp"
+#include "hetuav/policy/observation.hpp"
+#include "hetuav/runtime/worker_pool.hpp"
 
 namespace {
 std::atomic<bool> g_counting{false};

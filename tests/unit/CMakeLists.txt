@@ -8,7 +8,7 @@ add_executable(unit_tests
   test_scenario.cpp
   test_s2dc.cpp
   test_nlp.cpp
-  test_dense_kkt.cpp
+  test_sparse_ldlt.cpp
   test_baselines.cpp
   test_precode_json.cpp
   test_policy.cpp
@@ -16,8 +16,8 @@ add_executable(unit_tests
   test_sca.cpp
   test_worker_pool.cpp
 )
-target_link_libraries(unit_tests PRIVATE hetuav_cli hetuav::api hetuav::core GTest::gtest_main
-  hetuav_warnings)
+target_link_libraries(unit_tests PRIVATE hetuav_cli hetuav::api hetuav::core hetuav_testing
+  hetuav_process GTest::gtest_main hetuav_warnings)
 # White-box tests of core internals (the NLP layer) see core/src.
 target_include_directories(unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
 set(HETUAV_TEST_POLICY_DIR ${PROJECT_BINARY_DIR}/test-policies)

@@ -2,8 +2,8 @@
 // random scenarios.
 #include <gtest/gtest.h>
 
-#include "hetuav/association.hpp"
-#include "hetuav/random.hpp"
+#include "hetuav/model/association.hpp"
+#include "hetuav/model/random.hpp"
 
 namespace {
 

@@ -2,9 +2,9 @@
 // and every method reports through the same evaluator.
 #include <gtest/gtest.h>
 
-#include "hetuav/baselines.hpp"
-#include "hetuav/random.hpp"
-#include "hetuav/random_problem.hpp"
+#include "hetuav/model/random.hpp"
+#include "hetuav/precoding/baselines.hpp"
+#include "hetuav/testing/random_problem.hpp"
 
 namespace {
 

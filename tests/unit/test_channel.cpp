@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "hetuav/channel.hpp"
+#include "hetuav/model/channel.hpp"
 
 namespace {
 

@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "hetuav/energy.hpp"
+#include "hetuav/model/energy.hpp"
 
 namespace {
 

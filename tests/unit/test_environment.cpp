@@ -1,9 +1,9 @@
 // The episode environment (docs/model.md section 10).
 #include <gtest/gtest.h>
 
-#include "hetuav/energy.hpp"
-#include "hetuav/environment.hpp"
-#include "hetuav/simple_policies.hpp"
+#include "hetuav/model/energy.hpp"
+#include "hetuav/planning/environment.hpp"
+#include "hetuav/planning/simple_policies.hpp"
 
 namespace {
 

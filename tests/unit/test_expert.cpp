@@ -7,11 +7,11 @@
 #include <set>
 
 #include "hetuav/api/scenario_json.hpp"
-#include "hetuav/baselines.hpp"
-#include "hetuav/energy.hpp"
-#include "hetuav/environment.hpp"
-#include "hetuav/expert.hpp"
-#include "hetuav/simple_policies.hpp"
+#include "hetuav/model/energy.hpp"
+#include "hetuav/planning/environment.hpp"
+#include "hetuav/planning/expert.hpp"
+#include "hetuav/planning/simple_policies.hpp"
+#include "hetuav/precoding/baselines.hpp"
 
 using namespace hetuav;
 

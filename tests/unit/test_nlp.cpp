@@ -15,10 +15,10 @@
 #include <string>
 #include <thread>
 
-#include "hetuav/random.hpp"
-#include "hetuav/random_problem.hpp"
+#include "hetuav/model/random.hpp"
+#include "hetuav/testing/random_problem.hpp"
 #include "nlp/quad_log_nlp.hpp"
-#include "precoding_common.hpp"
+#include "precoding/precoding_common.hpp"
 
 namespace {
 

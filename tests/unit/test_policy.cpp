@@ -10,8 +10,8 @@
 #include "hetuav/api/client_json.hpp"
 #include "hetuav/api/plan_json.hpp"
 #include "hetuav/api/policy_file.hpp"
-#include "hetuav/codebook.hpp"
-#include "hetuav/scenario.hpp"
+#include "hetuav/model/scenario.hpp"
+#include "hetuav/precoding/codebook.hpp"
 
 namespace {
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <complex>
 
-#include "hetuav/rates.hpp"
+#include "hetuav/model/rates.hpp"
 
 namespace {
 

@@ -8,15 +8,15 @@
 #include <limits>
 #include <thread>
 
-#include "hetuav/baselines.hpp"
-#include "hetuav/codebook.hpp"
-#include "hetuav/environment.hpp"
-#include "hetuav/population.hpp"
-#include "hetuav/random.hpp"
-#include "hetuav/random_problem.hpp"
-#include "hetuav/s2dc.hpp"
-#include "hetuav/scenario.hpp"
-#include "hetuav/simple_policies.hpp"
+#include "hetuav/model/random.hpp"
+#include "hetuav/model/scenario.hpp"
+#include "hetuav/planning/environment.hpp"
+#include "hetuav/planning/simple_policies.hpp"
+#include "hetuav/precoding/baselines.hpp"
+#include "hetuav/precoding/codebook.hpp"
+#include "hetuav/precoding/s2dc.hpp"
+#include "hetuav/testing/population.hpp"
+#include "hetuav/testing/random_problem.hpp"
 #include "nlp/nlp.hpp"
 
 namespace {

@@ -6,11 +6,11 @@
 #include <filesystem>
 
 #include "hetuav/api/scenario_json.hpp"
-#include "hetuav/baselines.hpp"
-#include "hetuav/environment.hpp"
-#include "hetuav/random.hpp"
-#include "hetuav/sca_planner.hpp"
-#include "hetuav/simple_policies.hpp"
+#include "hetuav/model/random.hpp"
+#include "hetuav/planning/environment.hpp"
+#include "hetuav/planning/sca_planner.hpp"
+#include "hetuav/planning/simple_policies.hpp"
+#include "hetuav/precoding/baselines.hpp"
 
 using namespace hetuav;
 

@@ -7,7 +7,7 @@
 #include "hetuav/api/errors.hpp"
 #include "hetuav/api/json_reader.hpp"
 #include "hetuav/api/scenario_json.hpp"
-#include "hetuav/random.hpp"
+#include "hetuav/model/random.hpp"
 
 namespace {
 

@@ -10,13 +10,13 @@
 #include <cmath>
 #include <vector>
 
-#include "hetuav/random.hpp"
-#include "nlp/dense_kkt.hpp"
+#include "hetuav/model/random.hpp"
 #include "nlp/nlp.hpp"
+#include "nlp/sparse_ldlt.hpp"
 
 namespace {
 
-namespace dk = hetuav::nlp::dense_kkt_detail;
+namespace dk = hetuav::nlp::sparse_ldlt_detail;
 
 constexpr double kSolveTol = 1e-9;  // relative residual of a well-conditioned system
 

@@ -10,10 +10,10 @@
 #include <thread>
 #include <vector>
 
-#include "hetuav/actor.hpp"
-#include "hetuav/observation.hpp"
-#include "hetuav/random.hpp"
-#include "hetuav/worker_pool.hpp"
+#include "hetuav/model/random.hpp"
+#include "hetuav/policy/actor.hpp"
+#include "hetuav/policy/observation.hpp"
+#include "hetuav/runtime/worker_pool.hpp"
 
 namespace {
 

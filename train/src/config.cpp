@@ -2,7 +2,7 @@
 
 #include <stdexcept>
 
-#include "hetuav/baselines.hpp"
+#include "hetuav/precoding/baselines.hpp"
 
 namespace hetuav::train {
 

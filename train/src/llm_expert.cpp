@@ -11,7 +11,7 @@
 #include <thread>
 
 #include "hetuav/api/policy_file.hpp"  // sha256_hex
-#include "hetuav/energy.hpp"
+#include "hetuav/model/energy.hpp"
 // httplib.h last (its resolv.h defines macros that break Eigen).
 #include <httplib.h>
 

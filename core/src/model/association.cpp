@@ -1,4 +1,4 @@
-#include "hetuav/association.hpp"
+#include "hetuav/model/association.hpp"
 
 #include <algorithm>
 #include <stdexcept>

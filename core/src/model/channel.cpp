@@ -1,11 +1,11 @@
-#include "hetuav/channel.hpp"
+#include "hetuav/model/channel.hpp"
 
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
 #include <string>
 
-#include "hetuav/random.hpp"
+#include "hetuav/model/random.hpp"
 
 namespace hetuav {
 

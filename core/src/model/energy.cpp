@@ -1,4 +1,4 @@
-#include "hetuav/energy.hpp"
+#include "hetuav/model/energy.hpp"
 
 #include <cmath>
 

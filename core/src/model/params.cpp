@@ -1,4 +1,4 @@
-#include "hetuav/params.hpp"
+#include "hetuav/model/params.hpp"
 
 #include <cmath>
 #include <stdexcept>

@@ -1,4 +1,4 @@
-#include "hetuav/random.hpp"
+#include "hetuav/model/random.hpp"
 
 #include <cmath>
 #include <numbers>

@@ -1,4 +1,4 @@
-#include "hetuav/rates.hpp"
+#include "hetuav/model/rates.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "hetuav/scenario.hpp"
+#include "hetuav/model/scenario.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,8 +7,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "hetuav/energy.hpp"
-#include "hetuav/random.hpp"
+#include "hetuav/model/energy.hpp"
+#include "hetuav/model/random.hpp"
 
 namespace hetuav {
 namespace {

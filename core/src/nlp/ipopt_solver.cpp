@@ -1,8 +1,4 @@
 // The Ipopt adapter: maps a SmoothNlp onto Ipopt's TNLP. The only file that includes Ipopt.
-#include <dlfcn.h>
-#include <malloc.h>
-#include <sys/resource.h>
-#include <time.h>
 #include <IpIpoptApplication.hpp>
 #include <IpIpoptCalculatedQuantities.hpp>
 #include <IpIpoptData.hpp>
@@ -19,14 +15,14 @@
 #include <stdexcept>
 #include <string>
 
-#include "dense_kkt.hpp"
-#include "hetuav/blas_threads.hpp"
+#include "hetuav/runtime/process_tuning.hpp"
 #include "nlp.hpp"
+#include "sparse_ldlt.hpp"
 
 namespace hetuav::nlp {
 namespace {
 
-// True while this thread is inside an Ipopt solve (see getrusage below).
+// True while this thread is inside an Ipopt solve (inside_ipopt_solve()).
 thread_local bool t_inside_ipopt = false;
 
 struct InsideIpopt {
@@ -36,45 +32,8 @@ struct InsideIpopt {
   InsideIpopt& operator=(const InsideIpopt&) = delete;
 };
 
-}  // namespace
-}  // namespace hetuav::nlp
-
-// Ipopt 3.11 times every phase of every iteration with getrusage(RUSAGE_SELF) (its CpuTime and
-// SysTime), dozens of system calls per iteration whose results only feed timing statistics we
-// never print (3.14 added `timing_statistics no` for this). On a small S2DC step they were ~40 %
-// of the solve (perf). Inside our Ipopt solves (this thread, flag above) getrusage answers from
-// the vDSO monotonic clock as user time; every other call goes to the C library unchanged.
-extern "C" int getrusage(__rusage_who_t who, struct rusage* usage) noexcept {
-  if (hetuav::nlp::t_inside_ipopt && who == RUSAGE_SELF && usage) {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    *usage = {};
-    usage->ru_utime.tv_sec = ts.tv_sec;
-    usage->ru_utime.tv_usec = ts.tv_nsec / 1000;
-    return 0;
-  }
-  using Fn = int (*)(__rusage_who_t, struct rusage*);
-  static const Fn real = reinterpret_cast<Fn>(dlsym(RTLD_NEXT, "getrusage"));
-  if (!real) return -1;
-  return real(who, usage);
-}
-
-namespace hetuav::nlp {
-namespace {
-
 using Ipopt::Index;
 using Ipopt::Number;
-
-// MUMPS allocates and frees its factorisation workspace at every Ipopt iteration. With glibc's
-// defaults a large block is an mmap (or the heap top is trimmed) and every iteration pays page
-// faults and TLB shootdowns for it: about 40 % of a small S2DC solve went to the kernel.
-// Keeping freed memory in the heap (process-wide, once) makes solves 1.65x faster with
-// identical results.
-void keep_freed_memory() {
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
-  mallopt(M_TRIM_THRESHOLD, 512 << 20);
-  mallopt(M_TOP_PAD, 16 << 20);
-}
 
 std::atomic<int> g_fault_period{0};
 std::atomic<int> g_fault_counter{0};
@@ -84,7 +43,7 @@ std::mutex& ipopt_mutex() {
   static std::mutex m;
   return m;
 }
-std::once_flag g_process_setup;
+std::once_flag g_ipopt_setup;
 
 class Adapter final : public Ipopt::TNLP {
  public:
@@ -296,11 +255,9 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
   const long long kkt_order_bound = static_cast<long long>(nlp.n()) + 2LL * nlp.m();
   const bool dense =
       options.linear_solver == LinearSolver::kDense ||
-      (options.linear_solver == LinearSolver::kAuto && kkt_order_bound <= kDenseKktMaxOrder);
-  std::call_once(g_process_setup, [] {
-    keep_freed_memory();
-    limit_blas_threads_by_default();
-    install_dense_kkt_solver();
+      (options.linear_solver == LinearSolver::kAuto && kkt_order_bound <= kSparseLdltMaxOrder);
+  std::call_once(g_ipopt_setup, [] {
+    install_sparse_ldlt_solver();
     // Ipopt's wall clock remembers its first call in a plain static: make that call here, once.
     Ipopt::WallclockTime();
   });
@@ -388,3 +345,9 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
 }
 
 }  // namespace hetuav::nlp
+
+namespace hetuav {
+
+bool inside_ipopt_solve() noexcept { return nlp::t_inside_ipopt; }
+
+}  // namespace hetuav

@@ -47,9 +47,9 @@ const char* to_string(SolveStatus s);
 
 /// Ipopt's linear solver for the KKT systems.
 enum class LinearSolver {
-  kAuto,   ///< ours (dense_kkt.hpp) when the KKT order (at most n + 2 m) is <= kDenseKktMaxOrder,
-           ///< else MUMPS
-  kDense,  ///< our sparse / Bunch-Kaufman LDL^T through Ipopt's MA27 interface (dense_kkt.hpp)
+  kAuto,  ///< ours (sparse_ldlt.hpp) when the KKT order (at most n + 2 m) is <=
+          ///< kSparseLdltMaxOrder, else MUMPS
+  kDense,  ///< our sparse / Bunch-Kaufman LDL^T through Ipopt's MA27 interface (sparse_ldlt.hpp)
   kMumps,  ///< Debian's MUMPS (sparse multifrontal)
 };
 
@@ -102,7 +102,7 @@ struct SolveResult {
 void inject_solver_faults(int period, SolveStatus status);
 
 /// Solves the NLP with Ipopt (exact Hessian, silent; linear solver per SolverOptions). Thread-safe:
-/// solves on our KKT routines (kDense, or kAuto up to kDenseKktMaxOrder) run concurrently, each
+/// solves on our KKT routines (kDense, or kAuto up to kSparseLdltMaxOrder) run concurrently, each
 /// thread on its own Ipopt application; solves that use MUMPS (not re-entrant in Ipopt 3.11) are
 /// serialised by a process-wide mutex.
 SolveResult solve(SmoothNlp& nlp, const SolverOptions& options);

@@ -20,7 +20,7 @@
 // The tail: once the remaining nodes are nearly a clique, their Schur
 // complement is gathered and factorised by Bunch-Kaufman (BLAS instead of
 // scalar updates).
-#include "dense_kkt.hpp"
+#include "sparse_ldlt.hpp"
 
 #include <HSLLoader.h>
 
@@ -41,7 +41,7 @@ void dsytrs_(const char* uplo, const int* n, const int* nrhs, const double* a, c
 }
 
 namespace hetuav::nlp {
-namespace dense_kkt_detail {
+namespace sparse_ldlt_detail {
 namespace {
 
 constexpr int kWorkPerRow = 64;  // dsytrf block size bound
@@ -70,7 +70,7 @@ constexpr double kDefaultPivotThreshold = 1e-8;
 /// lower triangle.
 constexpr double kSparseDensity = 0.15;
 /// ... and always above this order (a dense pattern there soon reaches the dense tail anyway;
-/// whole-matrix Bunch-Kaufman of orders up to kDenseKktMaxOrder would cost up to 1500^3 / 3).
+/// whole-matrix Bunch-Kaufman of orders up to kSparseLdltMaxOrder would cost up to 1500^3 / 3).
 constexpr int kDenseMaxAutoOrder = 400;
 /// The sparse factorisation hands the remaining nodes to Bunch-Kaufman once
 /// there are at least kTailMinOrder of them and every one is adjacent to at
@@ -616,13 +616,13 @@ void initialise(int* icntl, double* cntl) {
   std::fill(cntl, cntl + 5, 0.0);
 }
 
-}  // namespace dense_kkt_detail
+}  // namespace sparse_ldlt_detail
 
-void install_dense_kkt_solver() {
+void install_sparse_ldlt_solver() {
   static std::once_flag once;
   std::call_once(once, [] {
-    LSL_setMA27(&dense_kkt_detail::analyse, &dense_kkt_detail::factorise, &dense_kkt_detail::solve,
-                &dense_kkt_detail::initialise);
+    LSL_setMA27(&sparse_ldlt_detail::analyse, &sparse_ldlt_detail::factorise,
+                &sparse_ldlt_detail::solve, &sparse_ldlt_detail::initialise);
   });
 }
 

@@ -27,15 +27,15 @@
 namespace hetuav::nlp {
 
 /// Installs the dense routines as Ipopt's MA27 (idempotent; call before selecting "ma27").
-void install_dense_kkt_solver();
+void install_sparse_ldlt_solver();
 
 /// Largest KKT order (bounded by n + 2 m) given to these routines under LinearSolver::kAuto;
 /// larger systems go to MUMPS (these hold an n x n array whatever the sparsity: 18 MB at the
 /// bound). With the sparse factorisation, S2DC steps of orders 400-1500 (expert-motion scale-6
 /// and scale-8 slots, 27-31 served GTs) ran 1.8x faster here than with MUMPS.
-inline constexpr int kDenseKktMaxOrder = 1500;
+inline constexpr int kSparseLdltMaxOrder = 1500;
 
-namespace dense_kkt_detail {
+namespace sparse_ldlt_detail {
 /// Which factorisation factorise() uses: kAuto = sparse for sparse patterns and for every order
 /// above 400, else dense.
 enum class Method { kAuto, kSparse, kDense };
@@ -58,6 +58,6 @@ void factorise_with(Method method, int* n, int* nz, const int* irn, const int* i
                     int* la, int* iw, int* liw, double* cntl, int* info, int* ikeep = nullptr);
 void solve(int* n, double* a, int* la, int* iw, int* liw, double* w, int* maxfrt, double* rhs,
            int* iw1, int* nsteps, int* icntl, double* cntl);
-}  // namespace dense_kkt_detail
+}  // namespace sparse_ldlt_detail
 
 }  // namespace hetuav::nlp

@@ -1,12 +1,12 @@
-#include "hetuav/environment.hpp"
+#include "hetuav/planning/environment.hpp"
 
 #include <algorithm>
 #include <stdexcept>
 #include <string>
 
-#include "hetuav/association.hpp"
-#include "hetuav/channel.hpp"
-#include "hetuav/energy.hpp"
+#include "hetuav/model/association.hpp"
+#include "hetuav/model/channel.hpp"
+#include "hetuav/model/energy.hpp"
 
 namespace hetuav {
 

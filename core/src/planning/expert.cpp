@@ -1,4 +1,4 @@
-#include "hetuav/expert.hpp"
+#include "hetuav/planning/expert.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,8 +6,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "hetuav/energy.hpp"
-#include "hetuav/environment.hpp"
+#include "hetuav/model/energy.hpp"
+#include "hetuav/planning/environment.hpp"
 
 namespace hetuav {
 

@@ -1,4 +1,4 @@
-#include "hetuav/sca_planner.hpp"
+#include "hetuav/planning/sca_planner.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -6,9 +6,9 @@
 #include <stdexcept>
 #include <string>
 
-#include "hetuav/channel.hpp"
-#include "hetuav/energy.hpp"
-#include "hetuav/environment.hpp"
+#include "hetuav/model/channel.hpp"
+#include "hetuav/model/energy.hpp"
+#include "hetuav/planning/environment.hpp"
 #include "nlp/nlp.hpp"
 
 namespace hetuav {

@@ -1,6 +1,6 @@
-#include "hetuav/simple_policies.hpp"
+#include "hetuav/planning/simple_policies.hpp"
 
-#include "hetuav/random.hpp"
+#include "hetuav/model/random.hpp"
 
 namespace hetuav {
 

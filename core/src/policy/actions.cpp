@@ -1,4 +1,4 @@
-#include "hetuav/actions.hpp"
+#include "hetuav/policy/actions.hpp"
 
 #include <cmath>
 #include <stdexcept>

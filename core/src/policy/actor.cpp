@@ -1,4 +1,4 @@
-#include "hetuav/actor.hpp"
+#include "hetuav/policy/actor.hpp"
 
 #include <cmath>
 #include <iterator>
@@ -6,8 +6,8 @@
 #include <stdexcept>
 #include <utility>
 
-#include "hetuav/random.hpp"
-#include "hetuav/worker_pool.hpp"
+#include "hetuav/model/random.hpp"
+#include "hetuav/runtime/worker_pool.hpp"
 
 namespace hetuav {
 

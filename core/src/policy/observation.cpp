@@ -1,4 +1,4 @@
-#include "hetuav/observation.hpp"
+#include "hetuav/policy/observation.hpp"
 
 #include <stdexcept>
 

@@ -1,11 +1,11 @@
-#include "hetuav/codebook.hpp"
+#include "hetuav/precoding/codebook.hpp"
 
 #include <chrono>
 #include <cstdio>
 #include <stdexcept>
 
-#include "hetuav/baselines.hpp"
-#include "precoding_common.hpp"
+#include "hetuav/precoding/baselines.hpp"
+#include "precoding/precoding_common.hpp"
 
 namespace hetuav {
 

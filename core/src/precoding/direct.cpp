@@ -4,10 +4,10 @@
 #include <limits>
 #include <stdexcept>
 
-#include "hetuav/baselines.hpp"
-#include "hetuav/s2dc.hpp"
+#include "hetuav/precoding/baselines.hpp"
+#include "hetuav/precoding/s2dc.hpp"
 #include "nlp/quad_log_nlp.hpp"
-#include "precoding_common.hpp"
+#include "precoding/precoding_common.hpp"
 
 namespace hetuav {
 namespace {

@@ -2,7 +2,7 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "hetuav/precoder.hpp"
+#include "hetuav/precoding/precoder.hpp"
 
 namespace hetuav {
 

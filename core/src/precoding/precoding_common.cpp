@@ -1,4 +1,4 @@
-#include "precoding_common.hpp"
+#include "precoding/precoding_common.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -10,9 +10,9 @@
 #include <mutex>
 #include <numbers>
 
-#include "hetuav/baselines.hpp"
-#include "hetuav/random.hpp"
-#include "hetuav/s2dc.hpp"
+#include "hetuav/model/random.hpp"
+#include "hetuav/precoding/baselines.hpp"
+#include "hetuav/precoding/s2dc.hpp"
 
 namespace hetuav::detail {
 

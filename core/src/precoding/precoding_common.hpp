@@ -9,8 +9,8 @@
 #include <string>
 #include <vector>
 
-#include "hetuav/precoder.hpp"
-#include "hetuav/worker_pool.hpp"
+#include "hetuav/precoding/precoder.hpp"
+#include "hetuav/runtime/worker_pool.hpp"
 #include "nlp/quad_log_nlp.hpp"
 
 namespace hetuav::detail {

@@ -1,4 +1,4 @@
-#include "hetuav/s2dc.hpp"
+#include "hetuav/precoding/s2dc.hpp"
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
@@ -10,9 +10,9 @@
 #include <stdexcept>
 #include <utility>
 
-#include "hetuav/random.hpp"
+#include "hetuav/model/random.hpp"
 #include "nlp/quad_log_nlp.hpp"
-#include "precoding_common.hpp"
+#include "precoding/precoding_common.hpp"
 
 namespace hetuav {
 namespace {

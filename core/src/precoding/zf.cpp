@@ -2,7 +2,7 @@
 #include <chrono>
 #include <cmath>
 
-#include "hetuav/baselines.hpp"
+#include "hetuav/precoding/baselines.hpp"
 
 namespace hetuav {
 

@@ -1,4 +1,4 @@
-#include "hetuav/blas_threads.hpp"
+#include "hetuav/runtime/blas_threads.hpp"
 
 #include <dlfcn.h>
 

@@ -1,4 +1,4 @@
-#include "hetuav/worker_pool.hpp"
+#include "hetuav/runtime/worker_pool.hpp"
 
 #include <stdexcept>
 #include <utility>

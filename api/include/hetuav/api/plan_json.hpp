@@ -6,7 +6,7 @@
 
 #include "hetuav/api/policy_file.hpp"
 #include "hetuav/api/precode_json.hpp"
-#include "hetuav/observation.hpp"
+#include "hetuav/policy/observation.hpp"
 
 namespace hetuav {
 class WorkerPool;

@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "hetuav/actor.hpp"
+#include "hetuav/policy/actor.hpp"
 
 namespace hetuav::api {
 

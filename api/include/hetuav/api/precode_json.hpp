@@ -7,8 +7,8 @@
 #include <string>
 
 #include "hetuav/api/errors.hpp"
-#include "hetuav/baselines.hpp"
-#include "hetuav/rates.hpp"
+#include "hetuav/model/rates.hpp"
+#include "hetuav/precoding/baselines.hpp"
 
 namespace hetuav::api {
 

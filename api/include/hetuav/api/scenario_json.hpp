@@ -5,7 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-#include "hetuav/scenario.hpp"
+#include "hetuav/model/scenario.hpp"
 
 namespace hetuav::api {
 

@@ -5,7 +5,7 @@
 #include <iosfwd>
 #include <string>
 
-#include "hetuav/environment.hpp"
+#include "hetuav/planning/environment.hpp"
 
 namespace hetuav::cli {
 

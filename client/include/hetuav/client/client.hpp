@@ -14,8 +14,8 @@
 #include <variant>
 
 #include "hetuav/api/client_json.hpp"
-#include "hetuav/precoder.hpp"
-#include "hetuav/rates.hpp"
+#include "hetuav/model/rates.hpp"
+#include "hetuav/precoding/precoder.hpp"
 
 namespace hetuav::client {
 

@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "hetuav/environment.hpp"
+#include "hetuav/planning/environment.hpp"
 
 namespace hetuav::client {
 

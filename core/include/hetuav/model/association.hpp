@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "hetuav/channel.hpp"
-#include "hetuav/scenario.hpp"
+#include "hetuav/model/channel.hpp"
+#include "hetuav/model/scenario.hpp"
 
 namespace hetuav {
 

@@ -5,8 +5,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "hetuav/params.hpp"
-#include "hetuav/scenario.hpp"
+#include "hetuav/model/params.hpp"
+#include "hetuav/model/scenario.hpp"
 
 namespace hetuav {
 

@@ -1,7 +1,7 @@
 // Propulsion power and slot energy (docs/model.md section 9).
 #pragma once
 
-#include "hetuav/params.hpp"
+#include "hetuav/model/params.hpp"
 
 namespace hetuav {
 

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "hetuav/association.hpp"
-#include "hetuav/channel.hpp"
+#include "hetuav/model/association.hpp"
+#include "hetuav/model/channel.hpp"
 
 namespace hetuav {
 

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "hetuav/params.hpp"
+#include "hetuav/model/params.hpp"
 
 namespace hetuav {
 

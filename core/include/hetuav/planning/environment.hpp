@@ -6,9 +6,9 @@
 #include <memory>
 #include <vector>
 
-#include "hetuav/actions.hpp"
-#include "hetuav/precoder.hpp"
-#include "hetuav/scenario.hpp"
+#include "hetuav/model/scenario.hpp"
+#include "hetuav/policy/actions.hpp"
+#include "hetuav/precoding/precoder.hpp"
 
 namespace hetuav {
 

@@ -19,8 +19,8 @@
 
 #include <vector>
 
-#include "hetuav/actions.hpp"
-#include "hetuav/scenario.hpp"
+#include "hetuav/model/scenario.hpp"
+#include "hetuav/policy/actions.hpp"
 
 namespace hetuav {
 

@@ -27,8 +27,8 @@
 #include <string>
 #include <vector>
 
-#include "hetuav/actions.hpp"
-#include "hetuav/scenario.hpp"
+#include "hetuav/model/scenario.hpp"
+#include "hetuav/policy/actions.hpp"
 
 namespace hetuav {
 

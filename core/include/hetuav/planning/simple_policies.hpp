@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "hetuav/actions.hpp"
+#include "hetuav/policy/actions.hpp"
 
 namespace hetuav {
 

@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "hetuav/observation.hpp"
+#include "hetuav/policy/observation.hpp"
 
 namespace hetuav {
 

@@ -12,7 +12,7 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "hetuav/scenario.hpp"
+#include "hetuav/model/scenario.hpp"
 
 namespace hetuav {
 

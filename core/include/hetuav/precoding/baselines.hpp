@@ -7,7 +7,7 @@
 #include <optional>
 #include <string_view>
 
-#include "hetuav/precoder.hpp"
+#include "hetuav/precoding/precoder.hpp"
 
 namespace hetuav {
 

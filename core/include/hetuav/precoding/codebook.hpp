@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "hetuav/precoder.hpp"
+#include "hetuav/precoding/precoder.hpp"
 
 namespace hetuav {
 

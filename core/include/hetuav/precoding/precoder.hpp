@@ -7,7 +7,7 @@
 #include <string_view>
 #include <vector>
 
-#include "hetuav/rates.hpp"
+#include "hetuav/model/rates.hpp"
 
 namespace hetuav {
 

@@ -54,7 +54,7 @@
 
 #include <optional>
 
-#include "hetuav/precoder.hpp"
+#include "hetuav/precoding/precoder.hpp"
 
 namespace hetuav {
 

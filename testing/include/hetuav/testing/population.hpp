@@ -6,8 +6,8 @@
 
 #include <functional>
 
-#include "hetuav/precoder.hpp"
-#include "hetuav/s2dc.hpp"
+#include "hetuav/precoding/precoder.hpp"
+#include "hetuav/precoding/s2dc.hpp"
 
 namespace hetuav {
 

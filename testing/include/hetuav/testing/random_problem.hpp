@@ -5,7 +5,7 @@
 
 #include <cstdint>
 
-#include "hetuav/rates.hpp"
+#include "hetuav/model/rates.hpp"
 
 namespace hetuav {
 

@@ -11,9 +11,9 @@
 #include <string>
 #include <vector>
 
-#include "hetuav/actions.hpp"
-#include "hetuav/expert.hpp"
-#include "hetuav/scenario.hpp"
+#include "hetuav/model/scenario.hpp"
+#include "hetuav/planning/expert.hpp"
+#include "hetuav/policy/actions.hpp"
 
 namespace hetuav::train {
 

@@ -1,12 +1,12 @@
 // LibTorch networks over entity tokens, with the parameter names of the policy format
-// (core/include/hetuav/actor.hpp): embed, encoder.layers.{i}.*, mlp.{0,2,4}, head.
+// (core/include/hetuav/policy/actor.hpp): embed, encoder.layers.{i}.*, mlp.{0,2,4}, head.
 // The actor is this network with the paper's architecture; the critics are the same network
 // with their own (possibly lighter) configuration, one output per action (Q values).
 #pragma once
 
 #include <torch/torch.h>
 
-#include "hetuav/actor.hpp"
+#include "hetuav/policy/actor.hpp"
 
 namespace hetuav::train {
 

@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "hetuav/observation.hpp"
+#include "hetuav/policy/observation.hpp"
 #include "hetuav/train/sac.hpp"
 
 namespace hetuav::train {
