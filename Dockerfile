@@ -12,7 +12,7 @@ ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -q && apt-get install -y -q --no-install-recommends \
       g++ cmake ninja-build pkg-config ca-certificates \
       libeigen3-dev coinor-libipopt-dev libblas-dev liblapack-dev libopenblas0-pthread \
-      libcpp-httplib-dev libgoogle-perftools-dev \
+      libcpp-httplib-dev libssl-dev libgoogle-perftools-dev \
       nlohmann-json3-dev libspdlog-dev libcli11-dev python3 python3-numpy \
     && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
@@ -42,7 +42,7 @@ RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=Release -DHETUAV_BUILD_TEST
 FROM ${BASE} AS runtime
 ARG DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -q && apt-get install -y -q --no-install-recommends \
-      coinor-libipopt1v5 libopenblas0-pthread libcpp-httplib0.11 libspdlog1.10 libfmt9 \
+      coinor-libipopt1v5 libopenblas0-pthread libcpp-httplib0.11 libssl3 libspdlog1.10 libfmt9 \
       libtcmalloc-minimal4 \
     && rm -rf /var/lib/apt/lists/* \
     && useradd --system --no-create-home --shell /usr/sbin/nologin hetuav

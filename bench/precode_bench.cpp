@@ -228,7 +228,7 @@ int main(int argc, char** argv) {
   int population = 0;
   app.add_option("--population", population,
                  "Instead of the scenario table: S2DC against the direct NLP and the matched "
-                 "filter on N random problems of issue 3's population (seeds 7000...)");
+                 "filter on N random problems of the population (testing/: seeds 7000...)");
   int population_first = 0;
   app.add_option("--population-first", population_first,
                  "First instance of --population (seed 7000 + it)")

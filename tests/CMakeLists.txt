@@ -94,3 +94,7 @@ target_compile_options(nomalloc_tests PRIVATE -UNDEBUG)
 target_link_libraries(nomalloc_tests PRIVATE Eigen3::Eigen Threads::Threads GTest::gtest_main
   hetuav_warnings)
 gtest_discover_tests(nomalloc_tests DISCOVERY_TIMEOUT 60)
+
+# No function of the sources over 120 lines (tests/style/function_size.py; Universal Ctags).
+add_test(NAME style.function_size
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/style/function_size.py ${PROJECT_SOURCE_DIR})

@@ -78,15 +78,8 @@ Policy load_policy(const std::filesystem::path& manifest_path) {
 
 namespace {
 
-Policy load_policy_unchecked(const std::filesystem::path& manifest_path) {
-  const std::string where = manifest_path.filename().string();
-  json m;
-  try {
-    m = json::parse(read_file(manifest_path));
-  } catch (const json::exception& e) {
-    throw PolicyError(where + ": manifest is not valid JSON: " + e.what());
-  }
-  Policy p;
+// The manifest's architecture, action encoding and agents; returns the agent count.
+int read_manifest(Policy& p, const json& m, const std::string& where) {
   p.name = get<std::string>(m, "name", where);
   p.version = get<std::string>(m, "version", where);
   p.sha256 = get<std::string>(m, "sha256", where);
@@ -134,12 +127,24 @@ Policy load_policy_unchecked(const std::filesystem::path& manifest_path) {
   p.uav_agent = get<std::vector<int>>(m, "uav_agent", where);
   for (int a : p.uav_agent)
     if (a < 0 || a >= n_agents) throw PolicyError(where + ": uav_agent names an unknown agent");
+  return n_agents;
+}
 
-  // The weights file.
-  std::filesystem::path st = manifest_path;
-  st.replace_extension(".safetensors");
-  const std::string bytes = read_file(st);
-  const std::string sw = st.filename().string();
+// A safetensors file: its bytes and the F32 tensors its header lists, each checked against the
+// data section.
+struct Safetensors {
+  std::string name;   // the file's name, for messages
+  std::string bytes;  // the whole file
+  const char* data = nullptr;
+  std::map<std::string, TensorEntry> entries;
+};
+
+Safetensors read_safetensors(const std::filesystem::path& path) {
+  Safetensors st;
+  st.bytes = read_file(path);
+  st.name = path.filename().string();
+  const std::string& sw = st.name;
+  const std::string& bytes = st.bytes;
   if (bytes.size() < 8)
     throw PolicyError(sw + ": truncated: shorter than the 8-byte header length");
   std::uint64_t n = 0;
@@ -156,7 +161,6 @@ Policy load_policy_unchecked(const std::filesystem::path& manifest_path) {
   }
   if (!header.is_object()) throw PolicyError(sw + ": header is not a JSON object");
   const std::uint64_t data_size = bytes.size() - 8 - n;
-  std::map<std::string, TensorEntry> entries;
   for (const auto& [name, t] : header.items()) {
     if (name == "__metadata__") continue;
     const std::string dtype = t.is_object() && t.contains("dtype") && t["dtype"].is_string()
@@ -184,32 +188,36 @@ Policy load_policy_unchecked(const std::filesystem::path& manifest_path) {
       throw PolicyError(sw + ": tensor " + name + " holds " + std::to_string(e.end - e.begin) +
                         " bytes, shape " + shape_str(e.shape) + " needs " +
                         std::to_string(count * 4));
-    entries.emplace(name, std::move(e));
+    st.entries.emplace(name, std::move(e));
   }
-  const std::string digest = sha256_hex(bytes);
-  if (digest != p.sha256)
-    throw PolicyError(sw + ": sha256 mismatch: manifest says " + p.sha256 + ", file is " + digest);
+  st.data = st.bytes.data() + 8 + n;
+  return st;
+}
 
-  const char* data = bytes.data() + 8 + n;
+// Every agent's actor weights from the file's tensors.
+void load_agents(Policy& p, const Safetensors& st, int n_agents) {
   for (int a = 0; a < n_agents; ++a) {
     ActorWeights w;
     w.config = p.config;
     allocate_actor(w);
     for (const auto& spec : actor_tensor_specs(p.config)) {
       const std::string full = "agents." + std::to_string(a) + "." + spec.name;
-      const auto it = entries.find(full);
-      if (it == entries.end()) throw PolicyError(sw + ": missing tensor " + full);
+      const auto it = st.entries.find(full);
+      if (it == st.entries.end()) throw PolicyError(st.name + ": missing tensor " + full);
       if (it->second.shape != spec.shape)
-        throw PolicyError(sw + ": tensor " + full + " has shape " + shape_str(it->second.shape) +
-                          ", the architecture needs " + shape_str(spec.shape));
+        throw PolicyError(st.name + ": tensor " + full + " has shape " +
+                          shape_str(it->second.shape) + ", the architecture needs " +
+                          shape_str(spec.shape));
       float* dst = actor_tensor_data(w, spec.name);
       // safetensors data is little-endian; this build targets little-endian machines.
-      std::memcpy(dst, data + it->second.begin, it->second.end - it->second.begin);
+      std::memcpy(dst, st.data + it->second.begin, it->second.end - it->second.begin);
     }
     p.agents.push_back(std::make_shared<const ActorWeights>(std::move(w)));
   }
+}
 
-  // Test vectors: the engine must reproduce the trainer's logits.
+// Test vectors: the engine must reproduce the trainer's logits.
+void check_test_vectors(const Policy& p, const json& m, const std::string& where, int n_agents) {
   const json vectors = get<json>(m, "test_vectors", where);
   if (!vectors.is_array() || vectors.empty())
     throw PolicyError(where + ": test_vectors must be a non-empty array");
@@ -241,6 +249,27 @@ Policy load_policy_unchecked(const std::filesystem::path& manifest_path) {
       throw PolicyError(at + " disagrees with the engine: max |logit difference| " +
                         std::to_string(worst) + " > " + std::to_string(kTestVectorRelTol * scale));
   }
+}
+
+Policy load_policy_unchecked(const std::filesystem::path& manifest_path) {
+  const std::string where = manifest_path.filename().string();
+  json m;
+  try {
+    m = json::parse(read_file(manifest_path));
+  } catch (const json::exception& e) {
+    throw PolicyError(where + ": manifest is not valid JSON: " + e.what());
+  }
+  Policy p;
+  const int n_agents = read_manifest(p, m, where);
+  std::filesystem::path weights = manifest_path;
+  weights.replace_extension(".safetensors");
+  const Safetensors st = read_safetensors(weights);
+  const std::string digest = sha256_hex(st.bytes);
+  if (digest != p.sha256)
+    throw PolicyError(st.name + ": sha256 mismatch: manifest says " + p.sha256 + ", file is " +
+                      digest);
+  load_agents(p, st, n_agents);
+  check_test_vectors(p, m, where, n_agents);
   m.erase("test_vectors");
   p.manifest = std::move(m);
   return p;

@@ -108,15 +108,10 @@ constexpr double kMinNoiseW = 1e-30;
 constexpr double kMaxNoiseW = 1e3;
 constexpr double kMinPowerW = 1e-12;
 
-// The problem members shared by /v1/precode and /v1/evaluate (everything but options, warm
-// start and precoders).
-PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, bool& channels_given) {
-  ModelParams mp;
-  mp.antennas = static_cast<int>(r.opt_integer("antennas", 1, L.max_antennas).value_or(2));
-  const int M = mp.antennas;
-  mp.max_power_w = r.number_or("max_power_w", mp.max_power_w, {kMinPowerW, L.max_power_w});
+// The noise power in W, from noise_w, noise_dbm, or noise_psd_dbm_hz + bandwidth_hz (which
+// are also kept in mp.channel).
+double read_noise(const ObjectReader& r, ModelParams& mp) {
   const bool psd = r.has("noise_psd_dbm_hz") || r.has("bandwidth_hz");
-  double noise_w;
   if (r.has("noise_dbm") && r.has("noise_w"))
     throw ApiError(ErrorCode::kInvalidValue, "/noise_w",
                    "give either noise_w or noise_dbm, not both");
@@ -127,33 +122,40 @@ PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, boo
           ErrorCode::kInvalidValue, r.at(key),
           std::string("give either ") + key + " or noise_psd_dbm_hz + bandwidth_hz, not both");
     // noise_dbm's range is noise_w's: 10 log10(1e-30 W / 1 mW) = -270 dBm, 1e3 W = 60 dBm.
-    noise_w =
-        r.has("noise_w")
-            ? r.number("noise_w", {kMinNoiseW, kMaxNoiseW, true, true})
-            : std::pow(10.0, (r.number("noise_dbm", {-270.0, 60.0, true, true}) - 30.0) / 10.0);
-  } else {
-    mp.channel.noise_psd_dbm_hz =
-        r.number_or("noise_psd_dbm_hz", mp.channel.noise_psd_dbm_hz, {-250.0, 0.0, true, true});
-    mp.channel.bandwidth_hz =
-        r.number_or("bandwidth_hz", mp.channel.bandwidth_hz, {0.0, 1e12, true, false});
-    noise_w = mp.channel.noise_w();
-    // PSD x bandwidth must land in noise_w's range too (a tiny bandwidth underflowed the noise
-    // power to 0, or left it so small that every rate overflowed to infinity).
-    if (!(noise_w > kMinNoiseW && noise_w < kMaxNoiseW)) {
-      const char* key = r.has("bandwidth_hz") ? "bandwidth_hz" : "noise_psd_dbm_hz";
-      std::ostringstream msg;
-      msg << key << " gives a noise power (noise_psd_dbm_hz + 10 log10 bandwidth_hz) of " << noise_w
-          << " W, outside (" << kMinNoiseW << ", " << kMaxNoiseW << ") W";
-      throw ApiError(ErrorCode::kOutOfRange, r.at(key), msg.str());
-    }
+    return r.has("noise_w")
+               ? r.number("noise_w", {kMinNoiseW, kMaxNoiseW, true, true})
+               : std::pow(10.0, (r.number("noise_dbm", {-270.0, 60.0, true, true}) - 30.0) / 10.0);
   }
+  mp.channel.noise_psd_dbm_hz =
+      r.number_or("noise_psd_dbm_hz", mp.channel.noise_psd_dbm_hz, {-250.0, 0.0, true, true});
+  mp.channel.bandwidth_hz =
+      r.number_or("bandwidth_hz", mp.channel.bandwidth_hz, {0.0, 1e12, true, false});
+  const double noise_w = mp.channel.noise_w();
+  // PSD x bandwidth must land in noise_w's range too (a tiny bandwidth underflowed the noise
+  // power to 0, or left it so small that every rate overflowed to infinity).
+  if (!(noise_w > kMinNoiseW && noise_w < kMaxNoiseW)) {
+    const char* key = r.has("bandwidth_hz") ? "bandwidth_hz" : "noise_psd_dbm_hz";
+    std::ostringstream msg;
+    msg << key << " gives a noise power (noise_psd_dbm_hz + 10 log10 bandwidth_hz) of " << noise_w
+        << " W, outside (" << kMinNoiseW << ", " << kMaxNoiseW << ") W";
+    throw ApiError(ErrorCode::kOutOfRange, r.at(key), msg.str());
+  }
+  return noise_w;
+}
 
-  // Entities.
-  const json& uavs =
-      read_array(r.required("uavs"), r.at("uavs"), 1, static_cast<std::size_t>(L.max_uavs), true);
-  std::vector<Uav> uav_list;
+// The request's entities: UAVs (with their positions and altitudes), GTs and Eves.
+struct Entities {
+  std::vector<Uav> uavs;
   std::vector<Vec2> positions;
   std::vector<double> altitudes;
+  std::vector<Position> gt_pos, eve_pos;
+  std::vector<GroundNode> gts, eves;
+};
+
+Entities read_entities(const ObjectReader& r, const RequestLimits& L) {
+  Entities en;
+  const json& uavs =
+      read_array(r.required("uavs"), r.at("uavs"), 1, static_cast<std::size_t>(L.max_uavs), true);
   for (std::size_t k = 0; k < uavs.size(); ++k) {
     ObjectReader u(uavs[k], child_pointer(r.at("uavs"), k));
     u.allow_only({"position_m", "coverage_m", "capacity", "max_power_w"});
@@ -163,23 +165,27 @@ PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, boo
     uav.coverage_m = u.number("coverage_m", {0.0, 2 * L.max_coordinate_m});
     uav.capacity = static_cast<int>(u.integer("capacity", 0, L.max_gts));
     uav.max_power_w = u.opt_number("max_power_w", {kMinPowerW, L.max_power_w});
-    uav_list.push_back(uav);
-    positions.push_back(p.xy);
-    altitudes.push_back(p.z);
+    en.uavs.push_back(uav);
+    en.positions.push_back(p.xy);
+    en.altitudes.push_back(p.z);
   }
-  const std::vector<Position> gt_pos = read_nodes(r, "gts", L.max_gts, L);
-  const std::vector<Position> eve_pos = read_nodes(r, "eves", L.max_eves, L);
-  const int K = static_cast<int>(uav_list.size());
-  const int N = static_cast<int>(gt_pos.size()), E = static_cast<int>(eve_pos.size());
-  std::vector<GroundNode> gts, eves;
-  for (const auto& g : gt_pos) gts.push_back({g.xy});
-  for (const auto& e : eve_pos) eves.push_back({e.xy});
+  en.gt_pos = read_nodes(r, "gts", L.max_gts, L);
+  en.eve_pos = read_nodes(r, "eves", L.max_eves, L);
+  for (const auto& g : en.gt_pos) en.gts.push_back({g.xy});
+  for (const auto& e : en.eve_pos) en.eves.push_back({e.xy});
+  return en;
+}
 
-  // Channels: given, or generated from positions (UAV height above each node's plane).
-  ChannelSet ch;
+// Channels: given, or generated from positions (UAV height above each node's plane).
+ChannelSet read_channels(const ObjectReader& r, const RequestLimits& L, const ModelParams& mp,
+                         const Entities& en, bool& channels_given) {
+  const int K = static_cast<int>(en.uavs.size());
+  const int N = static_cast<int>(en.gt_pos.size()), E = static_cast<int>(en.eve_pos.size());
+  const int M = mp.antennas;
   if (const json* c = r.optional("channels")) {
     ObjectReader cr(*c, r.at("channels"));
     cr.allow_only({"gt", "eve"});
+    ChannelSet ch;
     ch.gt = read_channel_list(cr.required("gt"), cr.at("gt"), K, N, M, L, "GT");
     ch.eve = E > 0 || cr.has("eve")
                  ? read_channel_list(cr.required("eve"), cr.at("eve"), K, E, M, L, "Eve")
@@ -188,67 +194,84 @@ PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, boo
     if (r.has("channel_seed"))
       throw ApiError(ErrorCode::kInvalidValue, "/channel_seed",
                      "channel_seed only applies when channels are omitted");
-  } else {
-    const auto seed =
-        static_cast<std::uint64_t>(r.opt_integer("channel_seed", 0, (1LL << 53)).value_or(0));
-    for (int k = 0; k < K; ++k) {
-      for (const auto& g : gt_pos)
-        if (g.z >= altitudes[static_cast<std::size_t>(k)])
-          throw ApiError(ErrorCode::kOutOfRange, "/uavs/" + std::to_string(k) + "/position_m/2",
-                         "to generate channels every UAV must fly above every GT and Eve");
-      for (const auto& e : eve_pos)
-        if (e.z >= altitudes[static_cast<std::size_t>(k)])
-          throw ApiError(ErrorCode::kOutOfRange, "/uavs/" + std::to_string(k) + "/position_m/2",
-                         "to generate channels every UAV must fly above every GT and Eve");
-    }
-    // Node heights are folded into the UAV height when all nodes share one plane (the model
-    // puts them on the ground); otherwise the mean node height is used.
-    double zbar = 0.0;
-    for (const auto& g : gt_pos) zbar += g.z;
-    for (const auto& e : eve_pos) zbar += e.z;
-    if (N + E > 0) zbar /= (N + E);
-    std::vector<double> heights;
-    for (double a : altitudes) heights.push_back(a - zbar);
-    ch = generate_channels(mp, positions, heights, gts, eves, seed, 0);
+    return ch;
   }
+  const auto seed =
+      static_cast<std::uint64_t>(r.opt_integer("channel_seed", 0, (1LL << 53)).value_or(0));
+  for (int k = 0; k < K; ++k) {
+    const double altitude = en.altitudes[static_cast<std::size_t>(k)];
+    const bool below = std::any_of(en.gt_pos.begin(), en.gt_pos.end(),
+                                   [&](const Position& g) { return g.z >= altitude; }) ||
+                       std::any_of(en.eve_pos.begin(), en.eve_pos.end(),
+                                   [&](const Position& e) { return e.z >= altitude; });
+    if (below)
+      throw ApiError(ErrorCode::kOutOfRange, "/uavs/" + std::to_string(k) + "/position_m/2",
+                     "to generate channels every UAV must fly above every GT and Eve");
+  }
+  // Node heights are folded into the UAV height when all nodes share one plane (the model
+  // puts them on the ground); otherwise the mean node height is used.
+  double zbar = 0.0;
+  for (const auto& g : en.gt_pos) zbar += g.z;
+  for (const auto& e : en.eve_pos) zbar += e.z;
+  if (N + E > 0) zbar /= (N + E);
+  std::vector<double> heights;
+  for (double a : en.altitudes) heights.push_back(a - zbar);
+  return generate_channels(mp, en.positions, heights, en.gts, en.eves, seed, 0);
+}
 
+// The caller's assignment, checked against coverage and capacities.
+std::vector<std::vector<int>> read_assignment(const json& a, const std::string& ptr,
+                                              const RequestLimits& L, int K, int N,
+                                              const Coverage& gcov, const std::vector<int>& caps) {
+  std::vector<std::vector<int>> served;
+  read_array(a, ptr, static_cast<std::size_t>(K), static_cast<std::size_t>(K));
+  for (int k = 0; k < K; ++k) {
+    const std::string pk = child_pointer(ptr, static_cast<std::size_t>(k));
+    const json& row =
+        read_array(a[static_cast<std::size_t>(k)], pk, 0, static_cast<std::size_t>(L.max_gts));
+    std::vector<int> list;
+    for (std::size_t x = 0; x < row.size(); ++x)
+      list.push_back(
+          static_cast<int>(read_integer(row[x], child_pointer(pk, x), 0, N > 0 ? N - 1 : -1)));
+    served.push_back(std::move(list));
+  }
+  if (const auto v = check_assignment(served, gcov, caps)) {
+    std::string at = ptr;
+    if (v->uav >= 0) at = child_pointer(at, static_cast<std::size_t>(v->uav));
+    if (v->slot >= 0) at = child_pointer(at, static_cast<std::size_t>(v->slot));
+    throw ApiError(ErrorCode::kInvalidAssignment, at, v->message);
+  }
+  // Kept in the caller's order: served_gts, `private` and `warm_start.private` of UAV k follow
+  // assignment[k] (sorting it here paired a caller's j-th vector with another GT).
+  return served;
+}
+
+// The problem members shared by /v1/precode and /v1/evaluate (everything but options, warm
+// start and precoders).
+PrecodingProblem read_problem(const ObjectReader& r, const RequestLimits& L, bool& channels_given) {
+  ModelParams mp;
+  mp.antennas = static_cast<int>(r.opt_integer("antennas", 1, L.max_antennas).value_or(2));
+  mp.max_power_w = r.number_or("max_power_w", mp.max_power_w, {kMinPowerW, L.max_power_w});
+  const double noise_w = read_noise(r, mp);
+  Entities en = read_entities(r, L);
+  ChannelSet ch = read_channels(r, L, mp, en, channels_given);
   // Coverage, association.
   std::vector<double> radii;
   std::vector<int> caps;
-  for (const auto& u : uav_list) {
+  for (const auto& u : en.uavs) {
     radii.push_back(u.coverage_m);
     caps.push_back(u.capacity);
   }
-  const Coverage gcov = coverage(positions, radii, gts);
-  std::vector<std::vector<int>> served;
-  if (const json* a = r.optional("assignment")) {
-    const std::string ptr = r.at("assignment");
-    read_array(*a, ptr, static_cast<std::size_t>(K), static_cast<std::size_t>(K));
-    for (int k = 0; k < K; ++k) {
-      const std::string pk = child_pointer(ptr, static_cast<std::size_t>(k));
-      const json& row =
-          read_array((*a)[static_cast<std::size_t>(k)], pk, 0, static_cast<std::size_t>(L.max_gts));
-      std::vector<int> list;
-      for (std::size_t x = 0; x < row.size(); ++x)
-        list.push_back(
-            static_cast<int>(read_integer(row[x], child_pointer(pk, x), 0, N > 0 ? N - 1 : -1)));
-      served.push_back(std::move(list));
-    }
-    if (const auto v = check_assignment(served, gcov, caps)) {
-      std::string at = ptr;
-      if (v->uav >= 0) at = child_pointer(at, static_cast<std::size_t>(v->uav));
-      if (v->slot >= 0) at = child_pointer(at, static_cast<std::size_t>(v->slot));
-      throw ApiError(ErrorCode::kInvalidAssignment, at, v->message);
-    }
-    // Kept in the caller's order: served_gts, `private` and `warm_start.private` of UAV k follow
-    // assignment[k] (sorting it here paired a caller's j-th vector with another GT).
-  } else {
-    served = greedy_association(gcov, caps, ch).served;
-  }
+  const Coverage gcov = coverage(en.positions, radii, en.gts);
+  const int K = static_cast<int>(en.uavs.size()), N = static_cast<int>(en.gts.size());
+  const json* assignment = r.optional("assignment");
+  std::vector<std::vector<int>> served =
+      assignment ? read_assignment(*assignment, r.at("assignment"), L, K, N, gcov, caps)
+                 : greedy_association(gcov, caps, ch).served;
   PrecodingProblem problem =
-      make_problem(mp, uav_list, positions, gts, eves, std::move(ch), std::move(served));
+      make_problem(mp, en.uavs, en.positions, en.gts, en.eves, std::move(ch), std::move(served));
   problem.noise_w = noise_w;
-  problem.geometry.uav_altitude_m = altitudes;
+  problem.geometry.uav_altitude_m = en.altitudes;
   return problem;
 }
 

@@ -160,154 +160,211 @@ RunSummary run_summary_from_json(const json& j) {
   return s;
 }
 
-std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
-  namespace fs = std::filesystem;
-  o.validate();
-  Scenario sc =
-      api::resolve_scenario(o.scenario, o.scenarios_dir.empty() ? fs::path(HETUAV_SCENARIOS_DIR)
-                                                                : fs::path(o.scenarios_dir));
-  if (o.slots > 0) sc.params.slots = o.slots;
-  fs::create_directories(o.out_dir);
-  api::save_scenario_file(sc, fs::path(o.out_dir) / "scenario.json");
-  const bool remote = !o.server.empty();
-  const bool tty = o.progress && ::isatty(STDERR_FILENO);
+namespace {
 
+namespace fs = std::filesystem;
+
+// What every episode of a run_sim call shares: the scenario, the service (remote) or the
+// policies (local), the planners.
+struct SimContext {
+  explicit SimContext(const SimOptions& options) : o(options) {}
+  const SimOptions& o;
+  Scenario sc;
+  bool remote = false;
+  bool tty = false;
+  int K = 0;
   std::shared_ptr<Client> client;
-  if (remote) {
+  std::optional<api::PolicyRegistry> registry;
+  std::optional<WorkerPool> inference_pool;
+  MethodOptions mo;
+  std::optional<HeuristicExpert> expert;
+  std::optional<ScaPlanner> sca;
+};
+
+void prepare(SimContext& c) {
+  const SimOptions& o = c.o;
+  c.sc = api::resolve_scenario(o.scenario, o.scenarios_dir.empty() ? fs::path(HETUAV_SCENARIOS_DIR)
+                                                                   : fs::path(o.scenarios_dir));
+  if (o.slots > 0) c.sc.params.slots = o.slots;
+  fs::create_directories(o.out_dir);
+  api::save_scenario_file(c.sc, fs::path(o.out_dir) / "scenario.json");
+  c.remote = !o.server.empty();
+  c.tty = o.progress && ::isatty(STDERR_FILENO);
+  if (c.remote) {
     ClientOptions co;
     co.base_url = o.server;
-    client = std::make_shared<Client>(co);
-    auto live = client->live();
+    c.client = std::make_shared<Client>(co);
+    auto live = c.client->live();
     if (!live.ok()) throw std::runtime_error("cannot reach the service: " + live.error().message());
   }
-  std::optional<api::PolicyRegistry> registry;
-  if (!remote && !o.policies_dir.empty()) registry = api::PolicyRegistry::load_dir(o.policies_dir);
+  if (!c.remote && !o.policies_dir.empty())
+    c.registry = api::PolicyRegistry::load_dir(o.policies_dir);
   // --local spreads a plan's UAVs over two threads, as the service does by default.
-  std::optional<WorkerPool> inference_pool;
-  if (registry) inference_pool.emplace(2);
+  if (c.registry) c.inference_pool.emplace(2);
+  c.mo.deadline_ms = o.deadline_ms;
+  c.mo.max_iterations = o.max_iterations;
+  c.K = static_cast<int>(c.sc.uavs.size());
+  c.expert.emplace(c.sc);
+  c.sca.emplace(c.sc);
+}
 
-  MethodOptions mo;
-  mo.deadline_ms = o.deadline_ms;
-  mo.max_iterations = o.max_iterations;
+// One slot's actions of `method`; a policy's codebook entries go to `choice`. plan_ms: the time
+// the planner or the policy took.
+std::vector<int> choose_actions(SimContext& c, const std::string& method, std::uint64_t seed,
+                                const Environment& env, api::PlanRequest& pr,
+                                ChoicePrecoder& choice, double& plan_ms) {
+  const int slot = env.state().slot;
+  plan_ms = 0.0;
+  if (method == "hover") return hover_actions(env.action_space(), c.K);
+  if (method == "random") return random_actions(env.action_space(), c.K, seed, slot);
+  const auto t0 = Clock::now();
+  if (method == "expert" || method == "sca") {
+    std::vector<int> actions = method == "expert" ? c.expert->act(env.state().uav_positions)
+                                                  : c.sca->act(env.state().uav_positions);
+    plan_ms = ms_since(t0);
+    return actions;
+  }
+  pr.state.uav_positions = env.state().uav_positions;
+  api::PlanReply reply;
+  if (c.remote) {
+    auto r = c.client->plan(pr);
+    if (!r.ok()) throw std::runtime_error("/v1/plan failed: " + r.error().message());
+    reply = std::move(r).value();
+  } else {
+    reply = api::parse_plan_response(api::plan(*c.registry, pr, &*c.inference_pool));
+  }
+  plan_ms = ms_since(t0);
+  std::vector<int> actions, entries;
+  for (const auto& a : reply.actions) {
+    actions.push_back(a.action);
+    if (a.codebook_entry >= 0) entries.push_back(a.codebook_entry);
+  }
+  if (!entries.empty() && entries.size() != reply.actions.size())
+    throw std::runtime_error("/v1/plan: precoding given for some UAVs only");
+  choice.set_choices(std::move(entries));
+  return actions;
+}
+
+// One slot's row of the episode's .jsonl file.
+json slot_row(const StepResult& r, const std::vector<int>& actions, const ChoicePrecoder& choice,
+              double precode_ms, double plan_ms, int K) {
+  double energy = 0.0, reward = 0.0;
+  for (int k = 0; k < K; ++k) {
+    energy += r.energy_j[static_cast<std::size_t>(k)];
+    reward += r.rewards[static_cast<std::size_t>(k)] / K;
+  }
+  json row = {{"slot", r.slot},
+              {"actions", actions},
+              {"positions_m", json::array()},
+              {"served", r.served},
+              {"objective_bps_hz", r.objective},
+              {"sum_secrecy_bps_hz", r.r_sr},
+              {"energy_j", energy},
+              {"reward", reward},
+              {"collisions", json::array()},
+              {"out_of_area", json::array()},
+              {"precoder", std::string(choice.name())},
+              {"precode_status", std::string(to_string(r.precode.status))},
+              {"precode_ms", precode_ms},
+              {"solver_ms", r.precode.solve_ms},
+              {"plan_ms", plan_ms}};
+  for (const auto& p : r.positions) row["positions_m"].push_back(xy(p));
+  for (int k = 0; k < K; ++k) {
+    row["collisions"].push_back(static_cast<bool>(r.collision[static_cast<std::size_t>(k)]));
+    row["out_of_area"].push_back(static_cast<bool>(r.out_of_area[static_cast<std::size_t>(k)]));
+  }
+  return row;
+}
+
+// One episode of `method` on channel seed `seed`: its rows in <out>/<method>-seed<seed>.jsonl.
+RunSummary run_episode(SimContext& c, const std::string& method, std::uint64_t seed) {
+  const SimOptions& o = c.o;
+  std::shared_ptr<Precoder> inner =
+      c.remote
+          ? std::shared_ptr<Precoder>(std::make_shared<RemotePrecoder>(c.client, o.precoder, c.mo))
+          : std::shared_ptr<Precoder>(make_precoder(o.precoder, c.mo));
+  auto choice = std::make_shared<ChoicePrecoder>(inner);
+  auto timed = std::make_shared<TimedPrecoder>(choice);
+  Environment env(c.sc, timed);
+  env.reset(seed);
+  const std::uint64_t retries0 = c.client ? c.client->stats().retries : 0;
+  std::string file_stem = method;
+  std::replace(file_stem.begin(), file_stem.end(), ':', '-');
+  const fs::path rows_path =
+      fs::path(o.out_dir) / (file_stem + "-seed" + std::to_string(seed) + ".jsonl");
+  std::ofstream rows(rows_path);
+  if (!rows) throw std::runtime_error("cannot write " + rows_path.string());
+  RunSummary s;
+  s.method = method;
+  s.seed = seed;
+  const auto t_run = Clock::now();
+  double plan_ms_total = 0.0, precode_ms_total = 0.0;
+  // The policy's view of the swarm: only the UAV positions change from slot to slot.
+  api::PlanRequest pr;
+  pr.policy = policy_of(method, o.policy);
+  pr.state = swarm_state(c.sc, env.state().uav_positions);
+  pr.altitude_m = c.sc.params.altitude_m;
+  while (!env.done()) {
+    const int slot = env.state().slot;
+    double plan_ms = 0.0;
+    const std::vector<int> actions = choose_actions(c, method, seed, env, pr, *choice, plan_ms);
+    StepResult r;
+    try {
+      r = env.step(actions);
+    } catch (const RemoteError& e) {
+      throw std::runtime_error("/v1/precode failed at slot " + std::to_string(slot) + ": " +
+                               e.what());
+    }
+    plan_ms_total += plan_ms;
+    precode_ms_total += timed->last_ms;
+    rows << slot_row(r, actions, *choice, timed->last_ms, plan_ms, c.K).dump() << "\n";
+    if (c.tty) {
+      char line[160];
+      std::snprintf(line, sizeof line, "\r%-7s seed %-4llu slot %3d/%-3d F %7.3f  %6.0f ms/slot",
+                    method.c_str(), static_cast<unsigned long long>(seed), r.slot + 1,
+                    c.sc.params.slots, r.objective, ms_since(t_run) / (r.slot + 1));
+      std::fputs(line, stderr);
+    }
+  }
+  if (c.tty) std::fputs("\n", stderr);
+  set_totals(s, env.totals(), c.sc.params.slots);
+  s.wall_s = ms_since(t_run) / 1e3;
+  s.mean_precode_ms = precode_ms_total / s.slots;
+  s.mean_plan_ms = plan_ms_total / s.slots;
+  s.retries = static_cast<int>((c.client ? c.client->stats().retries : 0) - retries0);
+  return s;
+}
+
+// summary.json and summary.md in the output directory; the table goes to `log` too.
+void write_summary(const SimContext& c, const std::vector<RunSummary>& runs, std::ostream& log) {
+  const SimOptions& o = c.o;
+  json js = {{"scenario", c.sc.name},
+             {"mode", c.remote ? "server" : "local"},
+             {"server", o.server},
+             {"precoder", o.precoder},
+             {"max_iterations", o.max_iterations},
+             {"slots", c.sc.params.slots},
+             {"runs", json::array()}};
+  for (const auto& s : runs) js["runs"].push_back(run_summary_json(s));
+  std::ofstream(fs::path(o.out_dir) / "summary.json") << js.dump(2) << "\n";
+  const std::string table = summary_table(runs);
+  std::ofstream(fs::path(o.out_dir) / "summary.md")
+      << "# " << c.sc.name << " (" << (c.remote ? "server " + o.server : std::string("local"))
+      << ", precoder " << o.precoder << ", " << c.sc.params.slots << " slots)\n\n"
+      << table;
+  log << table;
+}
+
+}  // namespace
+
+std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
+  o.validate();
+  SimContext c(o);
+  prepare(c);
   std::vector<RunSummary> runs;
-  const int K = static_cast<int>(sc.uavs.size());
-  const HeuristicExpert expert(sc);
-  const ScaPlanner sca(sc);
   for (const auto& method : o.methods) {
     for (const auto seed : o.seeds) {
-      std::shared_ptr<Precoder> inner =
-          remote
-              ? std::shared_ptr<Precoder>(std::make_shared<RemotePrecoder>(client, o.precoder, mo))
-              : std::shared_ptr<Precoder>(make_precoder(o.precoder, mo));
-      auto choice = std::make_shared<ChoicePrecoder>(inner);
-      auto timed = std::make_shared<TimedPrecoder>(choice);
-      Environment env(sc, timed);
-      env.reset(seed);
-      const std::uint64_t retries0 = client ? client->stats().retries : 0;
-      std::string file_stem = method;
-      std::replace(file_stem.begin(), file_stem.end(), ':', '-');
-      const fs::path rows_path =
-          fs::path(o.out_dir) / (file_stem + "-seed" + std::to_string(seed) + ".jsonl");
-      std::ofstream rows(rows_path);
-      if (!rows) throw std::runtime_error("cannot write " + rows_path.string());
-      RunSummary s;
-      s.method = method;
-      s.seed = seed;
-      const auto t_run = Clock::now();
-      double plan_ms_total = 0.0, precode_ms_total = 0.0;
-      // The policy's view of the swarm: only the UAV positions change from slot to slot.
-      api::PlanRequest pr;
-      pr.policy = policy_of(method, o.policy);
-      pr.state = swarm_state(sc, env.state().uav_positions);
-      pr.altitude_m = sc.params.altitude_m;
-      while (!env.done()) {
-        const int slot = env.state().slot;
-        std::vector<int> actions;
-        double plan_ms = 0.0;
-        if (method == "hover") {
-          actions = hover_actions(env.action_space(), K);
-        } else if (method == "random") {
-          actions = random_actions(env.action_space(), K, seed, slot);
-        } else if (method == "expert") {
-          const auto t0 = Clock::now();
-          actions = expert.act(env.state().uav_positions);
-          plan_ms = ms_since(t0);
-        } else if (method == "sca") {
-          const auto t0 = Clock::now();
-          actions = sca.act(env.state().uav_positions);
-          plan_ms = ms_since(t0);
-        } else {
-          pr.state.uav_positions = env.state().uav_positions;
-          const auto t0 = Clock::now();
-          api::PlanReply reply;
-          if (remote) {
-            auto r = client->plan(pr);
-            if (!r.ok()) throw std::runtime_error("/v1/plan failed: " + r.error().message());
-            reply = std::move(r).value();
-          } else {
-            reply = api::parse_plan_response(api::plan(*registry, pr, &*inference_pool));
-          }
-          plan_ms = ms_since(t0);
-          std::vector<int> entries;
-          for (const auto& a : reply.actions) {
-            actions.push_back(a.action);
-            if (a.codebook_entry >= 0) entries.push_back(a.codebook_entry);
-          }
-          if (!entries.empty() && entries.size() != reply.actions.size())
-            throw std::runtime_error("/v1/plan: precoding given for some UAVs only");
-          choice->set_choices(std::move(entries));
-        }
-        StepResult r;
-        try {
-          r = env.step(actions);
-        } catch (const RemoteError& e) {
-          throw std::runtime_error("/v1/precode failed at slot " + std::to_string(slot) + ": " +
-                                   e.what());
-        }
-        plan_ms_total += plan_ms;
-        precode_ms_total += timed->last_ms;
-        double energy = 0.0, reward = 0.0;
-        for (int k = 0; k < K; ++k) {
-          energy += r.energy_j[static_cast<std::size_t>(k)];
-          reward += r.rewards[static_cast<std::size_t>(k)] / K;
-        }
-        json row = {{"slot", r.slot},
-                    {"actions", actions},
-                    {"positions_m", json::array()},
-                    {"served", r.served},
-                    {"objective_bps_hz", r.objective},
-                    {"sum_secrecy_bps_hz", r.r_sr},
-                    {"energy_j", energy},
-                    {"reward", reward},
-                    {"collisions", json::array()},
-                    {"out_of_area", json::array()},
-                    {"precoder", std::string(choice->name())},
-                    {"precode_status", std::string(to_string(r.precode.status))},
-                    {"precode_ms", timed->last_ms},
-                    {"solver_ms", r.precode.solve_ms},
-                    {"plan_ms", plan_ms}};
-        for (const auto& p : r.positions) row["positions_m"].push_back(xy(p));
-        for (int k = 0; k < K; ++k) {
-          row["collisions"].push_back(static_cast<bool>(r.collision[static_cast<std::size_t>(k)]));
-          row["out_of_area"].push_back(
-              static_cast<bool>(r.out_of_area[static_cast<std::size_t>(k)]));
-        }
-        rows << row.dump() << "\n";
-        if (tty) {
-          char line[160];
-          std::snprintf(line, sizeof line,
-                        "\r%-7s seed %-4llu slot %3d/%-3d F %7.3f  %6.0f ms/slot", method.c_str(),
-                        static_cast<unsigned long long>(seed), r.slot + 1, sc.params.slots,
-                        r.objective, ms_since(t_run) / (r.slot + 1));
-          std::fputs(line, stderr);
-        }
-      }
-      if (tty) std::fputs("\n", stderr);
-      set_totals(s, env.totals(), sc.params.slots);
-      s.wall_s = ms_since(t_run) / 1e3;
-      s.mean_precode_ms = precode_ms_total / s.slots;
-      s.mean_plan_ms = plan_ms_total / s.slots;
-      s.retries = static_cast<int>((client ? client->stats().retries : 0) - retries0);
+      const RunSummary s = run_episode(c, method, seed);
       runs.push_back(s);
       char line[256];
       std::snprintf(line, sizeof line,
@@ -319,18 +376,7 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
       log << line;
     }
   }
-  json js = {
-      {"scenario", sc.name},    {"mode", remote ? "server" : "local"}, {"server", o.server},
-      {"precoder", o.precoder}, {"max_iterations", o.max_iterations},  {"slots", sc.params.slots},
-      {"runs", json::array()}};
-  for (const auto& s : runs) js["runs"].push_back(run_summary_json(s));
-  std::ofstream(fs::path(o.out_dir) / "summary.json") << js.dump(2) << "\n";
-  const std::string table = summary_table(runs);
-  std::ofstream(fs::path(o.out_dir) / "summary.md")
-      << "# " << sc.name << " (" << (remote ? "server " + o.server : std::string("local"))
-      << ", precoder " << o.precoder << ", " << sc.params.slots << " slots)\n\n"
-      << table;
-  log << table;
+  write_summary(c, runs, log);
   return runs;
 }
 

@@ -180,7 +180,7 @@ TEST(Client, SaturatedServiceRetryAfterIsHonoured) {
   cfg.solver_queue = 0;
   LiveServer srv(cfg);
   const auto problem = slot_problem("paper-4uav");
-  // One long solve holds the only worker: issue 3's population instance 76 (4 UAVs, M = 4,
+  // One long solve holds the only worker: population instance 76 (4 UAVs, M = 4,
   // 18 GTs) takes seconds, so its 2.5 s deadline ends it. (A paper-4uav slot-0 problem took
   // ~0.3 s on a fast machine and sometimes freed the worker before the request below.)
   const auto long_problem = hetuav::random_precoding_problem(7000 + 76);

@@ -122,7 +122,7 @@ TEST(Nets, SoftUpdateMovesByTau) {
     EXPECT_TRUE(torch::equal(c->named_parameters()[p.key()], p.value())) << p.key();
 }
 
-// Issue 4's parity: the same random-weight network in LibTorch and in the Eigen engine, over
+// Parity: the same random-weight network in LibTorch and in the Eigen engine, over
 // many observations with varying entity counts, agree within 1e-5 relative.
 TEST(Parity, EigenMatchesLibTorchOverRandomObservations) {
   torch::manual_seed(11);

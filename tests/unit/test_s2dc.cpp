@@ -417,8 +417,8 @@ TEST(S2dc, PopulationAgainstMatchedFilterAndDirectNlp) {
       s.count, s.s2dc_ge_mrt, s.s2dc_ge_direct, s.mean_ratio_mrt, s.mean_ratio_direct,
       s.worst_ratio_direct);
   EXPECT_GE(s.s2dc_ge_mrt, 0.95 * count);
-  // The issue asks >= direct on 80 % of 200 instances (`hetuav-bench --population 200`, in the
-  // issue-3 notes); these 20 give 18 (85f2c7d). The floor here is 75 %: slack for rounding
+  // The target is >= direct on 80 % of 200 instances (`hetuav-bench --population 200`); these
+  // 20 gave 18. The floor here is 75 %: slack for rounding
   // differences between machines, while a regression of the start selection (8 of 20 with one
   // finalist ranked by its rank-one F) fails it.
   EXPECT_GE(s.s2dc_ge_direct, 0.75 * count);
@@ -427,7 +427,7 @@ TEST(S2dc, PopulationAgainstMatchedFilterAndDirectNlp) {
 // Population instances where S2DC fell short of the direct NLP. 33, 43, 52: a DC step whose
 // warm-multiplier solve stopped at Ipopt's iteration limit was rejected and ended the start
 // that leads to the best answer (2.99 / 2.80 / 4.30 against the direct NLP's 4.68 / 3.38 /
-// 4.66 at 03ea351); re-solved from Ipopt's cold barrier the step is accepted and the start
+// 4.66 before cold retries); re-solved from Ipopt's cold barrier the step is accepted and the start
 // goes on (5.45 / 4.91 / 6.11 here). 1: the best DC answer polishes to a lower local optimum
 // than the second best (4.22 against 4.38; polishing both: 4.41). 99: no start with a common
 // stream was among the finalists (1.48 against 4.42; with one: 4.89). 33 left the list when
@@ -692,8 +692,8 @@ TEST(S2dc, FlatRegionFallsBackToTheDirectNlpFromTheStarts) {
 
   const hetuav::PrecodingProblem p = hetuav::random_precoding_problem(7000 + 65);
   // The DC stages cut to one step without the polish: every answer then stays in the flat
-  // region its start sits in (with the full budget the DC paths on 65 have left F = 0 since
-  // d072011, and the test skipped), so the fallback is what reaches F > 0.
+  // region its start sits in (with the full budget the DC paths on 65 have left F = 0, and the test
+  // skipped), so the fallback is what reaches F > 0.
   hetuav::S2dcOptions base;
   base.max_iterations = 1;
   base.probe_iterations = 1;

@@ -102,7 +102,7 @@ Eigen::MatrixXd random_kkt(hetuav::Rng& rng, int nx, int nc, bool zero_block) {
   return A;
 }
 
-TEST(DenseKkt, SolvesAndCountsNegativeEigenvaluesLikeAnEigensolver) {
+TEST(SparseLdlt, SolvesAndCountsNegativeEigenvaluesLikeAnEigensolver) {
   hetuav::Rng rng(7);
   int checked = 0;
   for (int trial = 0; trial < 200; ++trial) {
@@ -127,7 +127,7 @@ TEST(DenseKkt, SolvesAndCountsNegativeEigenvaluesLikeAnEigensolver) {
   EXPECT_GE(checked, 150);
 }
 
-TEST(DenseKkt, FlagsRankDeficiency) {
+TEST(SparseLdlt, FlagsRankDeficiency) {
   hetuav::Rng rng(3);
   Eigen::MatrixXd A = random_kkt(rng, 6, 3, true);
   A.row(4).setZero();  // an empty row and column: an exact zero pivot
@@ -138,7 +138,7 @@ TEST(DenseKkt, FlagsRankDeficiency) {
   EXPECT_EQ(f.info[1], 8) << "rank";
 }
 
-TEST(DenseKkt, AsksForMoreWorkspaceWhenGivenTooLittle) {
+TEST(SparseLdlt, AsksForMoreWorkspaceWhenGivenTooLittle) {
   hetuav::Rng rng(5);
   Triplets t = to_triplets(random_kkt(rng, 5, 2, false), rng);
   int nz = static_cast<int>(t.val.size()), nsteps = 1, maxfrt = 0;
@@ -204,7 +204,7 @@ Factor factorise_with(Triplets& t, dk::Method method, double pivot_threshold = 0
   return f;
 }
 
-TEST(DenseKkt, SparseFactorisationMatchesAnEigensolverOnIpoptShapedSystems) {
+TEST(SparseLdlt, SparseFactorisationMatchesAnEigensolverOnIpoptShapedSystems) {
   hetuav::Rng rng(11);
   int sparse_used = 0, checked = 0, with_tail = 0, without_tail = 0;
   for (int trial = 0; trial < 120; ++trial) {
@@ -239,7 +239,7 @@ TEST(DenseKkt, SparseFactorisationMatchesAnEigensolverOnIpoptShapedSystems) {
 // analyse()), a factorisation after a sparse one clears only the entries that one wrote; every
 // refactorisation (new values on the pattern, some with Hessian shifts that change the pivots)
 // must give what a factorisation in fresh, zero-filled arrays gives.
-TEST(DenseKkt, RefactorisingInPlaceMatchesFreshArrays) {
+TEST(SparseLdlt, RefactorisingInPlaceMatchesFreshArrays) {
   hetuav::Rng rng(29);
   int refactorised = 0;
   for (int trial = 0; trial < 30; ++trial) {
@@ -297,7 +297,7 @@ TEST(DenseKkt, RefactorisingInPlaceMatchesFreshArrays) {
 // it came out 0 (and was dropped), so the factorisation reported too few negative eigenvalues
 // and Ipopt, seeing "wrong inertia" at every delta_x, went to its restoration phase (direct-NLP
 // starts ended in "Restoration Failed"). The count now comes from the block's determinant.
-TEST(DenseKkt, InertiaIsExactWhateverTheHessianShift) {
+TEST(SparseLdlt, InertiaIsExactWhateverTheHessianShift) {
   // The smallest case: the constraint node first, so it is the first pivot candidate.
   for (const double shift : {1e2, 1e8, 1e16}) {
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3, 3);
@@ -340,7 +340,7 @@ TEST(DenseKkt, InertiaIsExactWhateverTheHessianShift) {
   }
 }
 
-TEST(DenseKkt, SparseFactorisationUsesTwoByTwoPivotsAndJudgesSingularTailsLikeBunchKaufman) {
+TEST(SparseLdlt, SparseFactorisationUsesTwoByTwoPivotsAndJudgesSingularTailsLikeBunchKaufman) {
   // [[0, 1], [1, 0]] (+ an isolated positive node): no 1x1 pivot is acceptable.
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3, 3);
   A(0, 1) = A(1, 0) = 1.0;
@@ -369,7 +369,7 @@ TEST(DenseKkt, SparseFactorisationUsesTwoByTwoPivotsAndJudgesSingularTailsLikeBu
   EXPECT_EQ(fd.info[14], fb.info[14]) << "and so do the negative counts";
 }
 
-TEST(DenseKkt, AutoPicksSparseForSparsePatternsAndDenseForDenseOnes) {
+TEST(SparseLdlt, AutoPicksSparseForSparsePatternsAndDenseForDenseOnes) {
   hetuav::Rng rng(2);
   Triplets sparse = to_triplets(ipopt_kkt(rng, 40, 30, 0.0), rng);
   EXPECT_EQ(dk::method_used(factorise(sparse).iw.data()), dk::Method::kSparse);
@@ -444,7 +444,7 @@ class Hs071 final : public hetuav::nlp::SmoothNlp {
   }
 };
 
-TEST(DenseKkt, IpoptReachesTheKnownOptimumWithEitherLinearSolver) {
+TEST(SparseLdlt, IpoptReachesTheKnownOptimumWithEitherLinearSolver) {
   const std::array<double, 4> x_star{1.0, 4.7429994, 3.8211503, 1.3794082};
   for (const auto ls : {hetuav::nlp::LinearSolver::kDense, hetuav::nlp::LinearSolver::kMumps}) {
     Hs071 p;
@@ -458,7 +458,7 @@ TEST(DenseKkt, IpoptReachesTheKnownOptimumWithEitherLinearSolver) {
   }
 }
 
-TEST(DenseKkt, ConcurrentSolvesOnBothLinearSolversMatchSerialOnes) {
+TEST(SparseLdlt, ConcurrentSolvesOnBothLinearSolversMatchSerialOnes) {
   // Solves on our KKT routines run concurrently (each thread on its own Ipopt application);
   // MUMPS solves are serialised. Eight threads mixing both must reproduce the serial answers
   // (the references come from this thread's application after earlier tests' solves: options

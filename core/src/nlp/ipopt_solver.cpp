@@ -264,7 +264,7 @@ SolveResult solve(SmoothNlp& nlp, const SolverOptions& options) {
   // Concurrency (Ipopt 3.11.9 read for it): MUMPS keeps process-wide state, so every solve
   // that may touch it runs on one process-wide application under a mutex (the application keeps
   // its algorithm, and with it a MUMPS instance, until its next solve, so MUMPS objects are only
-  // ever built or destroyed under that mutex). Our KKT routines (dense_kkt.cpp) keep all their
+  // ever built or destroyed under that mutex). Our KKT routines (sparse_ldlt.cpp) keep all their
   // state in Ipopt's arrays, Ipopt's object tags are thread-local and its other statics are a
   // wall-clock origin (set above) and a "copyright printed" flag (only ever set to true), so
   // solves on that path run concurrently, each thread on its own application.

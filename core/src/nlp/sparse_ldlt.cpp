@@ -1,5 +1,5 @@
 // MA27-compatible routines for Ipopt: a sparse pivoting LDL^T with a dense
-// Bunch-Kaufman fallback (see dense_kkt.hpp).
+// Bunch-Kaufman fallback (see sparse_ldlt.hpp).
 //
 // Storage inside Ipopt's arrays (sizes requested by analyse()):
 //   a[0, nz)                    the triplet values Ipopt wrote (kept intact)
@@ -190,229 +190,315 @@ SparseScratch& sparse_scratch() {
   return s;
 }
 
-// Right-looking LDL^T over the pattern with pivots chosen on the fly (see
-// dense_kkt.hpp); nodes it cannot pivot end in the dense tail. Returns false only on a LAPACK
-// argument error (the caller then factorises densely).
-bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double* vals, double* f,
-                 double* tail, double* work, int* iw, double u, int& neg, int& zero, bool zeroed) {
-  scatter(order, nz, irn, icn, vals, f, zeroed);
-  auto at = [&](int i, int j) -> double& { return f[sym(i, j, order)]; };
-  SparseScratch& scratch = sparse_scratch();
-  Graph g(order, scratch.graph);
-  for (int e = 0; e < nz; ++e) {
-    const int i = irn[e] - 1, j = icn[e] - 1;
-    if (i == j || i < 0 || i >= order || j < 0 || j >= order || at(i, j) == 0.0) continue;
-    g.set(i, j);
-    g.set(j, i);
-  }
-  // Minimum degree: nodes in buckets by degree (doubly linked lists, O(1)
-  // moves); the search starts at a lower bound of the least degree. rejected[i]
-  // == step: i failed this step's tests.
-  const auto un = static_cast<std::size_t>(order);
-  std::vector<int>& degree = scratch.degree;
-  std::vector<int>& rejected = scratch.rejected;
-  std::vector<int>& head = scratch.head;
-  std::vector<int>& next = scratch.next;
-  std::vector<int>& prev = scratch.prev;
-  degree.assign(un, 0);
-  rejected.assign(un, -1);
-  head.assign(un + 1, -1);
-  next.assign(un, -1);
-  prev.assign(un, -1);
-  auto link = [&](int i) {
-    const int d = degree[static_cast<std::size_t>(i)];
-    const int h = head[static_cast<std::size_t>(d)];
-    next[static_cast<std::size_t>(i)] = h;
-    prev[static_cast<std::size_t>(i)] = -1;
-    if (h >= 0) prev[static_cast<std::size_t>(h)] = i;
-    head[static_cast<std::size_t>(d)] = i;
-  };
-  auto unlink = [&](int i) {
-    const int p = prev[static_cast<std::size_t>(i)], q = next[static_cast<std::size_t>(i)];
-    if (p >= 0)
-      next[static_cast<std::size_t>(p)] = q;
-    else
-      head[static_cast<std::size_t>(degree[static_cast<std::size_t>(i)])] = q;
-    if (q >= 0) prev[static_cast<std::size_t>(q)] = p;
-  };
-  int min_degree = order;
-  for (int i = 0; i < order; ++i) {
-    degree[static_cast<std::size_t>(i)] = g.degree(i);
-    min_degree = std::min(min_degree, degree[static_cast<std::size_t>(i)]);
-  }
-  for (int i = order - 1; i >= 0; --i) link(i);  // lowest index first within a bucket
-  std::vector<std::uint64_t>& merged = scratch.merged;
-  merged.assign(static_cast<std::size_t>(g.words()), 0);
-  const SparseSteps<int> layout(iw, order);
-  int* piv = layout.piv;
-  int* off = layout.off;
-  int* tail_ipiv = layout.tail_ipiv;
-  int* list = layout.list;
-  double* lp = work;
-  double* lq = work + order;
-  off[0] = 0;
-  int steps = 0, eliminated = 0;
-  neg = 0;
-  zero = 0;
-  iw[4] = 0;
-  // No acceptable pivot among the candidates: the remaining Schur complement (exact: every
-  // update is applied) goes to the tail, where Bunch-Kaufman pivots it and judges its rank.
-  bool stuck = false;
-  while (eliminated < order) {
-    const int remaining = order - eliminated;
-    while (min_degree < order && head[static_cast<std::size_t>(min_degree)] < 0) ++min_degree;
-    if (stuck || (remaining >= kTailMinOrder && min_degree >= kTailMinDensity * (remaining - 1))) {
-      // The tail: gather the remaining Schur complement, Bunch-Kaufman it.
-      int* R = list + off[steps];
-      int t = 0;
-      for (int d = min_degree; d < order; ++d)
-        for (int i = head[static_cast<std::size_t>(d)]; i >= 0;
-             i = next[static_cast<std::size_t>(i)])
-          R[t++] = i;
-      std::sort(R, R + t);
-      double amax = 0.0;
-      for (int y = 0; y < t; ++y)
-        for (int x = y; x < t; ++x) {
-          const double v = at(R[x], R[y]);
-          tail[static_cast<std::size_t>(x) + static_cast<std::size_t>(y) * t] = v;
-          amax = std::max(amax, std::abs(v));
-        }
-      const int lwork = kWorkPerRow * t;
-      int lapack_info = 0;
-      dsytrf_("L", &t, tail, &t, tail_ipiv, work, &lwork, &lapack_info);
-      if (lapack_info < 0) return false;
-      bk_inertia(tail, t, tail_ipiv, amax * 1e-300, neg, zero);
-      piv[2 * steps] = -1;
-      piv[2 * steps + 1] = -2;
-      off[steps + 1] = off[steps] + t;
-      ++steps;
-      iw[4] = t;
-      break;
+// Minimum-degree buckets: the remaining nodes by degree in doubly linked lists (O(1) moves);
+// the search starts at a lower bound of the least degree.
+class DegreeBuckets {
+ public:
+  DegreeBuckets(int order, Graph& g, SparseScratch& s)
+      : order_(order), degree_(s.degree), head_(s.head), next_(s.next), prev_(s.prev) {
+    const auto un = static_cast<std::size_t>(order);
+    degree_.assign(un, 0);
+    head_.assign(un + 1, -1);
+    next_.assign(un, -1);
+    prev_.assign(un, -1);
+    min_degree_ = order;
+    for (int i = 0; i < order; ++i) {
+      degree_[at(i)] = g.degree(i);
+      min_degree_ = std::min(min_degree_, degree_[at(i)]);
     }
-    int k = -1, r = -1;
-    bool two = false;
-    for (int tries = 0;; ++tries) {
-      if (tries > kMaxRejectionsPerStep) {
-        stuck = true;
+    for (int i = order - 1; i >= 0; --i) link(i);  // lowest index first within a bucket
+  }
+  // The least degree of a remaining node (order when none remains).
+  int min_degree() {
+    while (min_degree_ < order_ && head_[at(min_degree_)] < 0) ++min_degree_;
+    return min_degree_;
+  }
+  int first(int d) const { return head_[at(d)]; }
+  int next(int i) const { return next_[at(i)]; }
+  void remove(int i) { unlink(i); }
+  // Node i's degree changed to d.
+  void update(int i, int d) {
+    unlink(i);
+    degree_[at(i)] = d;
+    min_degree_ = std::min(min_degree_, d);
+    link(i);
+  }
+
+ private:
+  static std::size_t at(int i) { return static_cast<std::size_t>(i); }
+  void link(int i) {
+    const int h = head_[at(degree_[at(i)])];
+    next_[at(i)] = h;
+    prev_[at(i)] = -1;
+    if (h >= 0) prev_[at(h)] = i;
+    head_[at(degree_[at(i)])] = i;
+  }
+  void unlink(int i) {
+    const int p = prev_[at(i)], q = next_[at(i)];
+    if (p >= 0)
+      next_[at(p)] = q;
+    else
+      head_[at(degree_[at(i)])] = q;
+    if (q >= 0) prev_[at(q)] = p;
+  }
+
+  int order_;
+  int min_degree_;
+  std::vector<int>& degree_;
+  std::vector<int>& head_;
+  std::vector<int>& next_;
+  std::vector<int>& prev_;
+};
+
+// Right-looking LDL^T over the pattern with pivots chosen on the fly (see sparse_ldlt.hpp);
+// nodes it cannot pivot end in the dense tail.
+class SparseLdlt {
+ public:
+  SparseLdlt(int order, int nz, const int* irn, const int* icn, double* f, double* tail,
+             double* work, int* iw, double u)
+      : order_(order),
+        f_(f),
+        tail_(tail),
+        work_(work),
+        iw_(iw),
+        u_(u),
+        scratch_(sparse_scratch()),
+        g_(order, scratch_.graph),
+        layout_(iw, order) {
+    for (int e = 0; e < nz; ++e) {
+      const int i = irn[e] - 1, j = icn[e] - 1;
+      if (i == j || i < 0 || i >= order || j < 0 || j >= order || at(i, j) == 0.0) continue;
+      g_.set(i, j);
+      g_.set(j, i);
+    }
+  }
+
+  // Factorises; counts the negative and zero eigenvalues. Returns false only on a LAPACK
+  // argument error (the caller then factorises densely).
+  bool run(int& neg, int& zero) {
+    DegreeBuckets buckets(order_, g_, scratch_);
+    // rejected[i] == step: i failed this step's pivot tests.
+    scratch_.rejected.assign(static_cast<std::size_t>(order_), -1);
+    scratch_.merged.assign(static_cast<std::size_t>(g_.words()), 0);
+    layout_.off[0] = 0;
+    neg = 0;
+    zero = 0;
+    iw_[4] = 0;
+    // No acceptable pivot among the candidates: the remaining Schur complement (exact: every
+    // update is applied) goes to the tail, where Bunch-Kaufman pivots it and judges its rank.
+    bool stuck = false;
+    while (eliminated_ < order_) {
+      const int remaining = order_ - eliminated_;
+      const int min_degree = buckets.min_degree();
+      if (stuck ||
+          (remaining >= kTailMinOrder && min_degree >= kTailMinDensity * (remaining - 1))) {
+        if (!factor_tail(buckets, neg, zero)) return false;
         break;
       }
-      k = -1;
-      for (int d = min_degree; d < order && k < 0; ++d)
-        for (int i = head[static_cast<std::size_t>(d)]; i >= 0;
-             i = next[static_cast<std::size_t>(i)])
-          if (rejected[static_cast<std::size_t>(i)] != steps) {
-            k = i;
+      Pivot p;
+      if (!choose_pivot(buckets, p)) {
+        stuck = true;
+        continue;
+      }
+      eliminate(buckets, p, neg);
+    }
+    iw_[3] = steps_;
+    return true;
+  }
+
+ private:
+  struct Pivot {
+    int k = -1;
+    int r = -1;  // the 2x2 pivot's second node
+    bool two = false;
+  };
+
+  double& at(int i, int j) { return f_[sym(i, j, order_)]; }
+
+  // The tail: gathers the remaining Schur complement and factorises it by Bunch-Kaufman.
+  bool factor_tail(DegreeBuckets& b, int& neg, int& zero) {
+    int* R = layout_.list + layout_.off[steps_];
+    int t = 0;
+    for (int d = b.min_degree(); d < order_; ++d)
+      for (int i = b.first(d); i >= 0; i = b.next(i)) R[t++] = i;
+    std::sort(R, R + t);
+    double amax = 0.0;
+    for (int y = 0; y < t; ++y)
+      for (int x = y; x < t; ++x) {
+        const double v = at(R[x], R[y]);
+        tail_[static_cast<std::size_t>(x) + static_cast<std::size_t>(y) * t] = v;
+        amax = std::max(amax, std::abs(v));
+      }
+    const int lwork = kWorkPerRow * t;
+    int lapack_info = 0;
+    dsytrf_("L", &t, tail_, &t, layout_.tail_ipiv, work_, &lwork, &lapack_info);
+    if (lapack_info < 0) return false;
+    bk_inertia(tail_, t, layout_.tail_ipiv, amax * 1e-300, neg, zero);
+    layout_.piv[2 * steps_] = -1;
+    layout_.piv[2 * steps_ + 1] = -2;
+    layout_.off[steps_ + 1] = layout_.off[steps_] + t;
+    ++steps_;
+    iw_[4] = t;
+    return true;
+  }
+
+  // The remaining node of least degree that passes MA27's 1x1 test, else with its largest
+  // off-diagonal neighbour MA27's 2x2 test; false when none does within the rejection budget.
+  bool choose_pivot(DegreeBuckets& buckets, Pivot& p) {
+    std::vector<int>& rejected = scratch_.rejected;
+    for (int tries = 0; tries <= kMaxRejectionsPerStep; ++tries) {
+      p = Pivot{};
+      for (int d = buckets.min_degree(); d < order_ && p.k < 0; ++d)
+        for (int i = buckets.first(d); i >= 0; i = buckets.next(i))
+          if (rejected[static_cast<std::size_t>(i)] != steps_) {
+            p.k = i;
             break;
           }
-      if (k < 0) {
-        stuck = true;
-        break;
+      if (p.k < 0) return false;
+      if (passes_1x1(p)) return true;
+      if (p.r >= 0 && passes_2x2(p)) {
+        p.two = true;
+        return true;
       }
-      // Column maximum of k and its largest off-diagonal neighbour.
-      double cm = 0.0;
-      r = -1;
-      const std::uint64_t* rk = g.row(k);
-      for (int w = 0; w < g.words(); ++w)
-        for (std::uint64_t b = rk[w]; b != 0; b &= b - 1) {
-          const int i = w * 64 + std::countr_zero(b);
-          const double v = std::abs(at(i, k));
-          if (v > cm) {
-            cm = v;
-            r = i;
-          }
-        }
-      const double d = at(k, k);
-      if (d != 0.0 && std::abs(d) >= u * cm) break;  // 1x1
-      if (r >= 0) {
-        double cmk = 0.0, cmr = 0.0;
-        for (int w = 0; w < g.words(); ++w) {
-          for (std::uint64_t b = rk[w]; b != 0; b &= b - 1) {
-            const int i = w * 64 + std::countr_zero(b);
-            if (i != r) cmk = std::max(cmk, std::abs(at(i, k)));
-          }
-          for (std::uint64_t b = g.row(r)[w]; b != 0; b &= b - 1) {
-            const int i = w * 64 + std::countr_zero(b);
-            if (i != k) cmr = std::max(cmr, std::abs(at(i, r)));
-          }
-        }
-        const double a = at(k, k), bb = at(r, k), c = at(r, r);
-        const double det = a * c - bb * bb;
-        if (det != 0.0 && std::isfinite(det) &&
-            std::abs(c) * cmk + std::abs(bb) * cmr <= std::abs(det) / u &&
-            std::abs(bb) * cmk + std::abs(a) * cmr <= std::abs(det) / u) {
-          two = true;
-          break;
+      rejected[static_cast<std::size_t>(p.k)] = steps_;
+    }
+    return false;
+  }
+
+  // |a_kk| >= u max_i |a_ik|; sets p.r to k's largest off-diagonal neighbour.
+  bool passes_1x1(Pivot& p) {
+    double cm = 0.0;
+    const std::uint64_t* rk = g_.row(p.k);
+    for (int w = 0; w < g_.words(); ++w)
+      for (std::uint64_t b = rk[w]; b != 0; b &= b - 1) {
+        const int i = w * 64 + std::countr_zero(b);
+        const double v = std::abs(at(i, p.k));
+        if (v > cm) {
+          cm = v;
+          p.r = i;
         }
       }
-      rejected[static_cast<std::size_t>(k)] = steps;
+    const double d = at(p.k, p.k);
+    return d != 0.0 && std::abs(d) >= u_ * cm;
+  }
+
+  // MA27's 2x2 test on the block of k and r against their other column entries.
+  bool passes_2x2(const Pivot& p) {
+    const int k = p.k, r = p.r;
+    double cmk = 0.0, cmr = 0.0;
+    const std::uint64_t* rk = g_.row(k);
+    for (int w = 0; w < g_.words(); ++w) {
+      for (std::uint64_t b = rk[w]; b != 0; b &= b - 1) {
+        const int i = w * 64 + std::countr_zero(b);
+        if (i != r) cmk = std::max(cmk, std::abs(at(i, k)));
+      }
+      for (std::uint64_t b = g_.row(r)[w]; b != 0; b &= b - 1) {
+        const int i = w * 64 + std::countr_zero(b);
+        if (i != k) cmr = std::max(cmr, std::abs(at(i, r)));
+      }
     }
-    if (stuck) continue;
-    // The pivot's neighbours (its column pattern below the pivot block).
-    const std::uint64_t* rk = g.row(k);
-    for (int w = 0; w < g.words(); ++w) {
-      merged[static_cast<std::size_t>(w)] = rk[w] | (two ? g.row(r)[w] : 0);
-    }
+    const double a = at(k, k), bb = at(r, k), c = at(r, r);
+    const double det = a * c - bb * bb;
+    return det != 0.0 && std::isfinite(det) &&
+           std::abs(c) * cmk + std::abs(bb) * cmr <= std::abs(det) / u_ &&
+           std::abs(bb) * cmk + std::abs(a) * cmr <= std::abs(det) / u_;
+  }
+
+  // One elimination step: the pivot's column below it, the Schur update of its neighbours, the
+  // elimination graph (the neighbours become a clique; the pivots leave).
+  void eliminate(DegreeBuckets& buckets, const Pivot& p, int& neg) {
+    const int k = p.k, r = p.r;
+    const bool two = p.two;
+    std::vector<std::uint64_t>& merged = scratch_.merged;
+    const std::uint64_t* rk = g_.row(k);
+    for (int w = 0; w < g_.words(); ++w)
+      merged[static_cast<std::size_t>(w)] = rk[w] | (two ? g_.row(r)[w] : 0);
     if (two) {
       merged[static_cast<std::size_t>(k / 64)] &= ~(std::uint64_t{1} << (k % 64));
       merged[static_cast<std::size_t>(r / 64)] &= ~(std::uint64_t{1} << (r % 64));
     }
-    int* S = list + off[steps];
+    int* S = layout_.list + layout_.off[steps_];
     int s = 0;
-    g.members(merged.data(), S, s);
-    if (!two) {
-      const double d = at(k, k);
-      for (int x = 0; x < s; ++x) lp[x] = at(S[x], k) / d;
-      // S is ascending, so (S[x], S[y]) with x >= y is stored at S[x] + S[y] n.
-      for (int y = 0; y < s; ++y) {
-        double* col = f + static_cast<std::size_t>(S[y]) * order;
-        const double cy = at(S[y], k);
-        for (int x = y; x < s; ++x) col[S[x]] -= lp[x] * cy;
-      }
-      for (int x = 0; x < s; ++x) at(S[x], k) = lp[x];
-      if (d < 0.0) ++neg;
-    } else {
-      const double a = at(k, k), bb = at(r, k), c = at(r, r);
-      const double det = a * c - bb * bb;
-      const double e11 = c / det, e12 = -bb / det, e22 = a / det;
-      for (int x = 0; x < s; ++x) {
-        const double p = at(S[x], k), q = at(S[x], r);
-        lp[x] = p * e11 + q * e12;
-        lq[x] = p * e12 + q * e22;
-      }
-      for (int y = 0; y < s; ++y) {
-        double* col = f + static_cast<std::size_t>(S[y]) * order;
-        const double cy = at(S[y], k), dy = at(S[y], r);
-        for (int x = y; x < s; ++x) col[S[x]] -= lp[x] * cy + lq[x] * dy;
-      }
-      for (int x = 0; x < s; ++x) {
-        at(S[x], k) = lp[x];
-        at(S[x], r) = lq[x];
-      }
-      int zero = 0;
-      block_inertia(a, bb, c, 0.0, neg, zero);
-    }
-    // Elimination graph: the neighbours become a clique; the pivots leave.
+    g_.members(merged.data(), S, s);
+    if (two)
+      update_2x2(k, r, S, s, neg);
+    else
+      update_1x1(k, S, s, neg);
     for (int x = 0; x < s; ++x) {
       const int i = S[x];
-      g.unite(i, merged.data());
-      g.clear(i, i);
-      g.clear(i, k);
-      if (two) g.clear(i, r);
-      unlink(i);
-      degree[static_cast<std::size_t>(i)] = g.degree(i);
-      min_degree = std::min(min_degree, degree[static_cast<std::size_t>(i)]);
-      link(i);
+      g_.unite(i, merged.data());
+      g_.clear(i, i);
+      g_.clear(i, k);
+      if (two) g_.clear(i, r);
+      buckets.update(i, g_.degree(i));
     }
-    unlink(k);
-    if (two) unlink(r);
-    piv[2 * steps] = k;
-    piv[2 * steps + 1] = two ? r : -1;
-    eliminated += two ? 2 : 1;
-    off[steps + 1] = off[steps] + s;
-    ++steps;
+    buckets.remove(k);
+    if (two) buckets.remove(r);
+    layout_.piv[2 * steps_] = k;
+    layout_.piv[2 * steps_ + 1] = two ? r : -1;
+    eliminated_ += two ? 2 : 1;
+    layout_.off[steps_ + 1] = layout_.off[steps_] + s;
+    ++steps_;
   }
-  iw[3] = steps;
-  return true;
+
+  void update_1x1(int k, const int* S, int s, int& neg) {
+    double* lp = work_;
+    const double d = at(k, k);
+    for (int x = 0; x < s; ++x) lp[x] = at(S[x], k) / d;
+    // S is ascending, so (S[x], S[y]) with x >= y is stored at S[x] + S[y] n.
+    for (int y = 0; y < s; ++y) {
+      double* col = f_ + static_cast<std::size_t>(S[y]) * order_;
+      const double cy = at(S[y], k);
+      for (int x = y; x < s; ++x) col[S[x]] -= lp[x] * cy;
+    }
+    for (int x = 0; x < s; ++x) at(S[x], k) = lp[x];
+    if (d < 0.0) ++neg;
+  }
+
+  void update_2x2(int k, int r, const int* S, int s, int& neg) {
+    double* lp = work_;
+    double* lq = work_ + order_;
+    const double a = at(k, k), bb = at(r, k), c = at(r, r);
+    const double det = a * c - bb * bb;
+    const double e11 = c / det, e12 = -bb / det, e22 = a / det;
+    for (int x = 0; x < s; ++x) {
+      const double pk = at(S[x], k), qr = at(S[x], r);
+      lp[x] = pk * e11 + qr * e12;
+      lq[x] = pk * e12 + qr * e22;
+    }
+    for (int y = 0; y < s; ++y) {
+      double* col = f_ + static_cast<std::size_t>(S[y]) * order_;
+      const double cy = at(S[y], k), dy = at(S[y], r);
+      for (int x = y; x < s; ++x) col[S[x]] -= lp[x] * cy + lq[x] * dy;
+    }
+    for (int x = 0; x < s; ++x) {
+      at(S[x], k) = lp[x];
+      at(S[x], r) = lq[x];
+    }
+    int zero = 0;  // a pivot that passed the 2x2 test is regular
+    block_inertia(a, bb, c, 0.0, neg, zero);
+  }
+
+  const int order_;
+  double* f_;
+  double* tail_;
+  double* work_;
+  int* iw_;
+  const double u_;
+  SparseScratch& scratch_;
+  Graph g_;
+  const SparseSteps<int> layout_;
+  int steps_ = 0;
+  int eliminated_ = 0;
+};
+
+// Right-looking LDL^T over the pattern with pivots chosen on the fly (see sparse_ldlt.hpp);
+// nodes it cannot pivot end in the dense tail. Returns false only on a LAPACK argument error
+// (the caller then factorises densely).
+bool sparse_ldlt(int order, int nz, const int* irn, const int* icn, const double* vals, double* f,
+                 double* tail, double* work, int* iw, double u, int& neg, int& zero, bool zeroed) {
+  scatter(order, nz, irn, icn, vals, f, zeroed);
+  return SparseLdlt(order, nz, irn, icn, f, tail, work, iw, u).run(neg, zero);
 }
 
 // Zeroes every entry of f that the sparse factorisation recorded in iw wrote (its steps' pivot

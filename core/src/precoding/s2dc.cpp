@@ -45,6 +45,35 @@ struct StepInputs {
   bool convex_hessian = true;  // S2dcOptions::convex_hessian (kHermitian only)
 };
 
+// The surrogate's objective: minimise -phi + mu * sum_W tr(W (I - v v^H)), v the iterate's
+// principal eigenvector (any unit vector for a zero matrix: the served GT's channel direction).
+QuadLogRow penalised_objective(const StepInputs& in, const NlpBuilder& nb,
+                               const std::vector<std::vector<bool>>& variable, int phi) {
+  const PrecodingProblem& np = *in.np;
+  const Iterate& it = *in.it;
+  const int K = np.uavs();
+  const int M = np.antennas;
+  QuadLogRow f;
+  f.linear.emplace_back(phi, -1.0);
+  for (int k = 0; k < K; ++k)
+    for (std::size_t s = 0; s < variable[static_cast<std::size_t>(k)].size(); ++s) {
+      const int b = nb.block(k, static_cast<int>(s));
+      if (b < 0) continue;
+      const CMat& V = it[static_cast<std::size_t>(k)][s];
+      CMat v;
+      if (V.squaredNorm() > 0.0) {
+        lambda_max(V, &v);
+      } else {
+        const auto& served = np.served[static_cast<std::size_t>(k)];
+        const auto& h = np.channels.gt[static_cast<std::size_t>(k)]
+                                      [static_cast<std::size_t>(served[s == 0 ? 0 : s - 1])];
+        v = h.norm() > 0.0 ? CMat(h / h.norm()) : CMat(CMat::Identity(M, 1));
+      }
+      f.quad.emplace_back(b, in.mu * (CMat::Identity(M, M) - v.col(0) * v.col(0).adjoint()));
+    }
+  return f;
+}
+
 // The convex surrogate of one DC step at the iterate W^l (see s2dc.hpp for the formulation).
 // Every scalar starts at its tight value at W^l, so the start is feasible and its objective is
 // the true objective.
@@ -141,26 +170,7 @@ Surrogate build_surrogate(const StepInputs& in) {
     }
   }
 
-  // Objective: minimise -phi + mu * sum_W tr(W (I - v v^H)), v the iterate's principal
-  // eigenvector (any unit vector for a zero matrix: the served GT's channel direction).
-  QuadLogRow f;
-  f.linear.emplace_back(phi, -1.0);
-  for (int k = 0; k < K; ++k)
-    for (std::size_t s = 0; s < variable[static_cast<std::size_t>(k)].size(); ++s) {
-      const int b = nb.block(k, static_cast<int>(s));
-      if (b < 0) continue;
-      const CMat& V = it[static_cast<std::size_t>(k)][s];
-      CMat v;
-      if (V.squaredNorm() > 0.0) {
-        lambda_max(V, &v);
-      } else {
-        const auto& served = np.served[static_cast<std::size_t>(k)];
-        const auto& h = np.channels.gt[static_cast<std::size_t>(k)]
-                                      [static_cast<std::size_t>(served[s == 0 ? 0 : s - 1])];
-        v = h.norm() > 0.0 ? CMat(h / h.norm()) : CMat(CMat::Identity(M, 1));
-      }
-      f.quad.emplace_back(b, in.mu * (CMat::Identity(M, M) - v.col(0) * v.col(0).adjoint()));
-    }
+  QuadLogRow f = penalised_objective(in, nb, variable, phi);
   Surrogate sg;
   sg.block = nb.blocks();
   sg.nlp = nb.build(std::move(f), it);
@@ -291,278 +301,731 @@ std::optional<Iterate> revived(const PrecodingProblem& np, const Iterate& it, do
   return rev;
 }
 
+// One start's DC iterations: the loop's state, and each step's parts as the steps of the loop.
 // `trial`, when given, is the start before its common streams were repaired or switched off
 // (a common stream whose secrecy is negative breaks Rc_i >= Rc_e): the first step is solved
 // from it, its common rows infeasible at the start (Ipopt starts infeasible), and kept only if
-// it ends feasible and at least as good as `it`. Otherwise the
-// iterations go on from `it`. This lets a common stream turn toward a direction where it has
-// positive secrecy instead of being lost at the start (it never turns on again).
-StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& np, Iterate it,
-                       const S2dcOptions& o, std::optional<Clock::time_point> deadline,
-                       std::string name, int max_iterations, double mu0,
-                       const Iterate* trial = nullptr, double revive = 0.0) {
-  const auto t_start = Clock::now();
-  const nlp::BlockForm form = block_form(o.psd_form, np.antennas);
-  const bool cholesky = form != nlp::BlockForm::kFactor;
+// it ends feasible and at least as good as `it`. Otherwise the iterations go on from `it`. This
+// lets a common stream turn toward a direction where it has positive secrecy instead of being
+// lost at the start (it never turns on again).
+class StartRun {
+ public:
+  StartRun(const PrecodingProblem& problem, const PrecodingProblem& np, Iterate it,
+           const S2dcOptions& o, std::optional<Clock::time_point> deadline, std::string name,
+           double mu0, const Iterate* trial, double revive)
+      : t_start_(Clock::now()),
+        problem_(problem),
+        np_(np),
+        o_(o),
+        deadline_(deadline),
+        revive_(revive),
+        form_(block_form(o.psd_form, np.antennas)),
+        it_(std::move(it)),
+        mu_(mu0) {
+    canonical(it_);
+    out_.trace.start = std::move(name);
+    ev_ = evaluate_gains(np_, gains_of_iterate(np_, it_));
+    sanitise_common(np_, it_, ev_);
+    out_.trace.objective.push_back(ev_.objective);
+    record(it_);
+    if (trial) start_common_trial(*trial);
+  }
+
+  StartOutcome run(int max_iterations) {
+    for (int l = 0; l < max_iterations; ++l) {
+      const Step s = step();
+      if (s == Step::kStop) break;
+      if (s == Step::kRedo) --l;  // a failed trial is retried from `it` without using up a step
+      if (s == Step::kAccepted) mu_ = std::min(mu_ * o_.penalty_growth, o_.penalty_max);
+    }
+    if (out_.trace.stop_reason.empty()) out_.trace.stop_reason = "max_iterations";
+    out_.trace.ms = std::chrono::duration<double, std::milli>(Clock::now() - t_start_).count();
+    out_.it = std::move(it_);
+    out_.mu = mu_;
+    return std::move(out_);
+  }
+
+ private:
+  // What one pass of the loop did: an accepted step (the penalty grows), a step used up without
+  // growing the penalty, a trial dropped (the pass does not count), or the end of the start.
+  enum class Step { kAccepted, kUsed, kRedo, kStop };
+
+  // One DC step: its surrogate at `from`, solved; the candidate accepted or rejected.
+  Step step() {
+    if (deadline_ && Clock::now() >= *deadline_) return stop_at_deadline();
+    maybe_start_revival();
+    const Iterate& from = use_trial_ ? trial_it_ : it_;
+    const Evaluation& from_ev = use_trial_ ? trial_ev_ : ev_;
+    StepInputs in = step_inputs(from, from_ev);
+    std::vector<std::vector<bool>> flags = in.priv_on;
+    flags.push_back(in.common_on);
+    Surrogate sg = build_surrogate(in);
+    // This solve is the cold retry of the previous attempt (one retry per step).
+    const bool retrying = std::exchange(cold_retry_, false);
+    const bool warm_duals = o_.ipopt_warm_duals && duals_ && flags == duals_flags_ && !retrying;
+    const nlp::SolverOptions so = step_solver_options(from, from_ev, retrying, warm_duals);
+    std::vector<double> x0(static_cast<std::size_t>(sg.nlp->n()));
+    sg.nlp->start(x0.data());
+    const double surrogate_start = sg.nlp->f(x0.data());
+    const nlp::SolveResult res = nlp::solve(*sg.nlp, so);
+    out_.trace.ipopt_iterations += res.iterations;
+    if (!res.x.empty()) {
+      duals_ = res.multipliers;
+      duals_flags_ = std::move(flags);
+    }
+    out_.trace.step_ipopt_iterations.push_back(res.iterations);
+    out_.trace.step_status.push_back(nlp::to_string(res.status));
+    if (res.status == nlp::SolveStatus::kTimeLimit) return stop_at_deadline();
+    const Retry retry{retrying, warm_duals, res.status};
+    if (res.x.empty()) {
+      if (use_trial_) return drop_trial();
+      if (retry_cold(retry)) return Step::kUsed;
+      out_.trace.stop_reason = std::string("solver failed: ") + nlp::to_string(res.status);
+      return Step::kStop;
+    }
+    Iterate next = candidate(from, sg, res);
+    Evaluation next_ev = evaluate_gains(np_, gains_of_iterate(np_, next));
+    const double before = penalised(ev_, it_);
+    const double after = penalised(next_ev, next);
+    out_.trace.mu.push_back(mu_);
+    out_.trace.penalised_before.push_back(before);
+    const double slack = 1e-7 * std::max(1.0, std::abs(before));
+    if (!(after >= before - slack) || next_ev.common_violation > 1e-7) {
+      out_.trace.penalised_after.push_back(after);
+      return reject(retry);
+    }
+    const double surrogate_gain = surrogate_start - res.objective;
+    return accept(from, std::move(next), std::move(next_ev), before, after, surrogate_gain);
+  }
+
+  // The rank-one recovery of an accepted iterate: the precoders one would transmit.
+  void record(const Iterate& x) {
+    Precoders pc = recover(problem_, x);
+    Evaluation e = evaluate(problem_, pc);
+    repair_common(problem_, pc, e);
+    out_.recovered.push_back(e.objective);
+    if (out_.recovered.size() == 1 || e.objective > out_.best_ev.objective) {
+      out_.best = std::move(pc);
+      out_.best_ev = std::move(e);
+      out_.best_residual = rank_residual(x);
+    }
+  }
+
   // In the Cholesky form iterates are kept as canonical Cholesky factors, the solver's own
   // variables, so a step's move D = L^{l+1} - L^l (extrapolated below) is a move in one gauge.
-  auto canonical = [&](Iterate& x) {
-    if (!cholesky) return;
+  void canonical(Iterate& x) const {
+    if (form_ == nlp::BlockForm::kFactor) return;
     for (auto& u : x)
       for (CMat& V : u) V = cholesky_factor(V);
-  };
-  canonical(it);
-  StartOutcome out;
-  out.trace.start = std::move(name);
-  // Rank-one recovery of an accepted iterate: the precoders one would transmit.
-  auto record = [&](const Iterate& x) {
-    Precoders pc = recover(problem, x);
-    Evaluation e = evaluate(problem, pc);
-    repair_common(problem, pc, e);
-    out.recovered.push_back(e.objective);
-    if (out.recovered.size() == 1 || e.objective > out.best_ev.objective) {
-      out.best = std::move(pc);
-      out.best_ev = std::move(e);
-      out.best_residual = rank_residual(x);
-    }
-  };
-  Evaluation ev = evaluate_gains(np, gains_of_iterate(np, it));
-  sanitise_common(np, it, ev);
-  out.trace.objective.push_back(ev.objective);
-  record(it);
-  double mu = mu0;
+  }
+
+  double penalised(const Evaluation& ev, const Iterate& x) const {
+    return ev.objective + mu_ * penalty_sum(x);
+  }
+
   // The common-stream trial (see above): used where `it` lost (most of) a common stream.
-  Iterate trial_it;
-  Evaluation trial_ev;
-  bool use_trial = false;
+  void start_common_trial(const Iterate& trial) {
+    for (std::size_t k = 0; k < it_.size(); ++k)
+      use_trial_ = use_trial_ || (!np_.served[k].empty() && trial[k][0].squaredNorm() > 1e-10 &&
+                                  it_[k][0].squaredNorm() < 0.5 * trial[k][0].squaredNorm());
+    if (!use_trial_) return;
+    trial_it_ = trial;
+    canonical(trial_it_);
+    trial_ev_ = evaluate_gains(np_, gains_of_iterate(np_, trial_it_));
+  }
+
   // Revival (`revive` > 0, see S2dcOptions::revive_common_fraction): the first step taken at
   // F = 0 without the common-stream trial is tried once from revived(np, it, revive), kept only
   // if it ends feasible and no worse (as the common-stream trial).
-  bool revival_tried = false;
-  bool reviving = false;  // the current trial is the revival (not the common-stream trial)
-  if (trial) {
-    for (std::size_t k = 0; k < it.size(); ++k)
-      use_trial = use_trial || (!np.served[k].empty() && (*trial)[k][0].squaredNorm() > 1e-10 &&
-                                it[k][0].squaredNorm() < 0.5 * (*trial)[k][0].squaredNorm());
-    if (use_trial) {
-      trial_it = *trial;
-      canonical(trial_it);
-      trial_ev = evaluate_gains(np, gains_of_iterate(np, trial_it));
-    }
+  void maybe_start_revival() {
+    if (!(revive_ > 0.0) || use_trial_ || revival_tried_ || !(ev_.objective <= 0.0)) return;
+    revival_tried_ = true;
+    auto rev = revived(np_, it_, revive_);
+    if (!rev) return;
+    trial_it_ = std::move(*rev);
+    canonical(trial_it_);
+    trial_ev_ = evaluate_gains(np_, gains_of_iterate(np_, trial_it_));
+    use_trial_ = true;
+    reviving_ = true;
   }
-  // The relaxed phase (mu = 0) ends when its steps stall (a small gain or a rejected step) with
-  // the iterate not yet rank one: from then on the penalty enforces rank one.
-  auto end_relaxed_phase = [&](bool rank_ok) {
-    if (mu != 0.0 || o.penalty_initial <= 0.0 || rank_ok) return false;
-    mu = o.penalty_initial;
-    return true;
-  };
-  // Escape step: where a clipped private term ([x]+ at 0) is locally flat, the tight minorant
-  // cannot see an improvement. When the tight steps stall, one step uses the unclipped rates
-  // (a looser minorant); it is kept only if the true penalised objective does not decrease.
-  bool escape = false;
-  auto any_clipped = [&]() {
-    for (std::size_t k = 0; k < it.size(); ++k)
-      for (std::size_t j = 0; j < np.served[k].size(); ++j)
-        if (ev.gts[static_cast<std::size_t>(np.served[k][j])].private_secrecy <= 0.0) return true;
-    return false;
-  };
-  // The previous step's multipliers and the stream flags its surrogate was built with: the next
-  // surrogate with the same flags has the same layout, and its solve starts from them.
-  std::optional<nlp::Multipliers> duals;
-  std::vector<std::vector<bool>> duals_flags;
-  // Cold retry: a step whose solve started from the previous step's multipliers or stopped at
-  // Ipopt's iteration limit, and whose answer was rejected, is solved once more from Ipopt's
-  // cold barrier with a larger iteration budget before the start gives up on it (such a step
-  // ending a start early was the main way S2DC fell short of the direct NLP).
-  bool cold_retry = false;
-  for (int l = 0; l < max_iterations; ++l) {
-    if (deadline && Clock::now() >= *deadline) {
-      out.hit_deadline = true;
-      out.trace.stop_reason = "deadline";
-      break;
-    }
-    if (revive > 0.0 && !use_trial && !revival_tried && ev.objective <= 0.0) {
-      revival_tried = true;
-      if (auto rev = revived(np, it, revive)) {
-        trial_it = std::move(*rev);
-        canonical(trial_it);
-        trial_ev = evaluate_gains(np, gains_of_iterate(np, trial_it));
-        use_trial = true;
-        reviving = true;
-      }
-    }
-    const Iterate& from = use_trial ? trial_it : it;
-    const Evaluation& from_ev = use_trial ? trial_ev : ev;
-    // A failed trial is retried from `it` without using up a step.
-    auto drop_trial = [&]() {
-      use_trial = false;
-      reviving = false;
-      --l;
-    };
+
+  Step drop_trial() {
+    use_trial_ = false;
+    reviving_ = false;
+    return Step::kRedo;
+  }
+
+  Step stop_at_deadline() {
+    out_.hit_deadline = true;
+    out_.trace.stop_reason = "deadline";
+    return Step::kStop;
+  }
+
+  // The streams whose terms the step's surrogate keeps.
+  StepInputs step_inputs(const Iterate& from, const Evaluation& from_ev) const {
     StepInputs in{
-        &np, &from, &from_ev, mu, {}, {}, form, o.total_covariance_blocks, o.convex_hessian};
-    for (std::size_t k = 0; k < it.size(); ++k) {
-      in.common_on.push_back(!np.served[k].empty() && from[k][0].squaredNorm() > 0.0);
+        &np_, &from, &from_ev, mu_, {}, {}, form_, o_.total_covariance_blocks, o_.convex_hessian};
+    for (std::size_t k = 0; k < it_.size(); ++k) {
+      in.common_on.push_back(!np_.served[k].empty() && from[k][0].squaredNorm() > 0.0);
       std::vector<bool> on;
-      for (std::size_t j = 0; j < np.served[k].size(); ++j) {
+      for (std::size_t j = 0; j < np_.served[k].size(); ++j) {
         const double eve_max = from_ev.max_eve_private_rate(static_cast<int>(k), j);
         // A clipped private term contributes its tight minorant 0, except when F is already 0:
         // then the unclipped rate (a looser minorant) lets the step climb out of the flat
         // region, and the true objective cannot fall below 0.
         on.push_back(
-            escape || from_ev.objective <= 0.0 ||
-            from_ev.gts[static_cast<std::size_t>(np.served[k][j])].private_rate - eve_max >= 0.0);
+            escape_ || from_ev.objective <= 0.0 ||
+            from_ev.gts[static_cast<std::size_t>(np_.served[k][j])].private_rate - eve_max >= 0.0);
       }
       in.priv_on.push_back(std::move(on));
     }
-    std::vector<std::vector<bool>> flags = in.priv_on;
-    flags.push_back(in.common_on);
-    Surrogate sg = build_surrogate(in);
+    return in;
+  }
+
+  nlp::SolverOptions step_solver_options(const Iterate& from, const Evaluation& from_ev,
+                                         bool retrying, bool warm_duals) const {
     nlp::SolverOptions so;
     // Step tolerance: relative to the penalised objective at the step's start (a DC step need
     // not be solved more finely than the outer loop's relative tolerance can see), never below
     // ipopt_tolerance (near F = 0 that floor is what keeps the steps exact).
-    so.tol = std::max(o.ipopt_tolerance, o.ipopt_relative_tolerance *
-                                             std::abs(from_ev.objective + mu * penalty_sum(from)));
-    so.mu_init = o.ipopt_mu_init;
-    // This solve is the cold retry of the previous attempt (one retry per step).
-    const bool retrying = std::exchange(cold_retry, false);
-    const bool warm_duals = o.ipopt_warm_duals && duals && flags == duals_flags && !retrying;
+    so.tol = std::max(o_.ipopt_tolerance,
+                      o_.ipopt_relative_tolerance * std::abs(penalised(from_ev, from)));
+    so.mu_init = o_.ipopt_mu_init;
     if (warm_duals) {
-      so.warm_multipliers = duals;
-      so.mu_init = o.ipopt_warm_mu_init;
+      so.warm_multipliers = duals_;
+      so.mu_init = o_.ipopt_warm_mu_init;
     }
     so.acceptable_tol = std::max(so.tol, 1e-6);
-    so.max_iter = retrying    ? o.cold_retry_iterations
-                  : use_trial ? std::min(o.ipopt_max_iterations, o.trial_max_iterations)
-                              : o.ipopt_max_iterations;
-    // Whether a rejected or failed answer of this solve earns a cold retry.
-    auto retry_cold = [&](nlp::SolveStatus st) {
-      if (retrying || o.cold_retry_iterations <= 0) return false;
-      if (!warm_duals && st != nlp::SolveStatus::kIterationLimit) return false;
-      cold_retry = true;
-      return true;
-    };
-    so.deadline = deadline;
-    std::vector<double> x0(static_cast<std::size_t>(sg.nlp->n()));
-    sg.nlp->start(x0.data());
-    const double surrogate_start = sg.nlp->f(x0.data());
-    const nlp::SolveResult res = nlp::solve(*sg.nlp, so);
-    out.trace.ipopt_iterations += res.iterations;
-    if (!res.x.empty()) {
-      duals = res.multipliers;
-      duals_flags = std::move(flags);
-    }
-    out.trace.step_ipopt_iterations.push_back(res.iterations);
-    out.trace.step_status.push_back(nlp::to_string(res.status));
-    if (res.status == nlp::SolveStatus::kTimeLimit) {
-      out.hit_deadline = true;
-      out.trace.stop_reason = "deadline";
-      break;
-    }
-    if (res.x.empty()) {
-      if (use_trial) {
-        drop_trial();
-        continue;
-      }
-      if (retry_cold(res.status)) continue;
-      out.trace.stop_reason = std::string("solver failed: ") + nlp::to_string(res.status);
-      break;
-    }
-    // Candidate iterate: the solver's blocks, projected into the budget.
+    so.max_iter = retrying     ? o_.cold_retry_iterations
+                  : use_trial_ ? std::min(o_.ipopt_max_iterations, o_.trial_max_iterations)
+                               : o_.ipopt_max_iterations;
+    so.deadline = deadline_;
+    return so;
+  }
+
+  // Cold retry: a step whose solve started from the previous step's multipliers or stopped at
+  // Ipopt's iteration limit, and whose answer was rejected, is solved once more from Ipopt's
+  // cold barrier with a larger iteration budget before the start gives up on it (such a step
+  // ending a start early was the main way S2DC fell short of the direct NLP).
+  struct Retry {
+    bool retrying;  // this solve was the retry
+    bool warm_duals;
+    nlp::SolveStatus status;
+  };
+  bool retry_cold(const Retry& r) {
+    if (r.retrying || o_.cold_retry_iterations <= 0) return false;
+    if (!r.warm_duals && r.status != nlp::SolveStatus::kIterationLimit) return false;
+    cold_retry_ = true;
+    return true;
+  }
+
+  // The solver's blocks as the candidate iterate, projected into the budget.
+  Iterate candidate(const Iterate& from, const Surrogate& sg, const nlp::SolveResult& res) const {
     Iterate next = from;
-    for (std::size_t k = 0; k < it.size(); ++k) {
+    for (std::size_t k = 0; k < it_.size(); ++k) {
       for (std::size_t s = 0; s < sg.block[k].size(); ++s) {
         const int b = sg.block[k][s];
         if (b >= 0) next[k][s] = sg.nlp->block_value(res.x.data(), b);
         // (the cone form's W as its Cholesky factor: the move below is one of factors)
-        if (b >= 0 && form == nlp::BlockForm::kHermitian) next[k][s] = cholesky_factor(next[k][s]);
+        if (b >= 0 && form_ == nlp::BlockForm::kHermitian) next[k][s] = cholesky_factor(next[k][s]);
       }
       project_power(next[k]);
     }
-    Evaluation next_ev = evaluate_gains(np, gains_of_iterate(np, next));
-    const double before = ev.objective + mu * penalty_sum(it);
-    const double after = next_ev.objective + mu * penalty_sum(next);
-    out.trace.mu.push_back(mu);
-    out.trace.penalised_before.push_back(before);
-    const double slack = 1e-7 * std::max(1.0, std::abs(before));
-    if (!(after >= before - slack) || next_ev.common_violation > 1e-7) {
-      ++out.trace.rejected_steps;
-      out.trace.penalised_after.push_back(after);
-      if (use_trial) {
-        drop_trial();
-        continue;
-      }
-      if (!escape && any_clipped()) {
-        escape = true;  // retry this step with the unclipped minorant
-        continue;
-      }
-      if (end_relaxed_phase(rank_residual(it) <= o.rank_tolerance)) continue;
-      if (retry_cold(res.status)) continue;
-      out.trace.stop_reason = "step did not improve the penalised objective";
-      out.converged = true;
-      break;
+    return next;
+  }
+
+  // Escape step: where a clipped private term ([x]+ at 0) is locally flat, the tight minorant
+  // cannot see an improvement. When the tight steps stall, one step uses the unclipped rates
+  // (a looser minorant); it is kept only if the true penalised objective does not decrease.
+  bool any_clipped() const {
+    for (std::size_t k = 0; k < it_.size(); ++k)
+      for (std::size_t j = 0; j < np_.served[k].size(); ++j)
+        if (ev_.gts[static_cast<std::size_t>(np_.served[k][j])].private_secrecy <= 0.0) return true;
+    return false;
+  }
+
+  // The relaxed phase (mu = 0) ends when its steps stall (a small gain or a rejected step) with
+  // the iterate not yet rank one: from then on the penalty enforces rank one.
+  bool end_relaxed_phase(bool rank_ok) {
+    if (mu_ != 0.0 || o_.penalty_initial <= 0.0 || rank_ok) return false;
+    mu_ = o_.penalty_initial;
+    return true;
+  }
+
+  // A candidate that lowers the penalised objective or breaks the common-secrecy constraint:
+  // drop the trial, try the escape step, end the relaxed phase, retry cold, or stop.
+  Step reject(const Retry& retry) {
+    ++out_.trace.rejected_steps;
+    if (use_trial_) return drop_trial();
+    if (!escape_ && any_clipped()) {
+      escape_ = true;  // retry this step with the unclipped minorant
+      return Step::kUsed;
     }
-    const bool was_escape = escape;
-    escape = false;
-    use_trial = false;
-    out.revived = out.revived || std::exchange(reviving, false);
-    out.trace.penalised_after.push_back(after);
+    if (end_relaxed_phase(rank_residual(it_) <= o_.rank_tolerance)) return Step::kUsed;
+    if (retry_cold(retry)) return Step::kUsed;
+    out_.trace.stop_reason = "step did not improve the penalised objective";
+    out_.converged = true;
+    return Step::kStop;
+  }
+
+  // Accelerated MM: the DC step moves each factor by D = V^{l+1} - V^l; try V^l + 2 D, then
+  // each further trial multiplies the last accepted move by the next t = 4, 8, ..., 64 (so
+  // V^l + 8 D, 64 D, 1024 D, ...: a geometric search), while the true penalised objective
+  // improves and the common-secrecy constraint holds (factors keep W PSD; power projected).
+  // Doubling the move itself (2, 4, 8, ... D) and a 1.5 D trial after a failed 2 D were
+  // measured (docs/bench-precode.md): 7-8 % more Ipopt iterations, F within path noise.
+  // Returns the penalised objective of the iterate it leaves in `next`.
+  double extrapolate(const Iterate& from, Iterate& next, Evaluation& next_ev, double after) const {
     double best_after = after;
-    if (o.extrapolate) {
-      // Accelerated MM: the DC step moves each factor by D = V^{l+1} - V^l; try V^l + 2 D, then
-      // each further trial multiplies the last accepted move by the next t = 4, 8, ..., 64 (so
-      // V^l + 8 D, 64 D, 1024 D, ...: a geometric search), while the true penalised objective
-      // improves and the common-secrecy constraint holds (factors keep W PSD; power projected).
-      // Doubling the move itself (2, 4, 8, ... D) and a 1.5 D trial after a failed 2 D were
-      // measured (docs/bench-precode.md): 7-8 % more Ipopt iterations, F within path noise.
-      for (double t = 2.0; t <= 64.0; t *= 2.0) {
-        Iterate cand = from;
-        for (std::size_t k = 0; k < it.size(); ++k) {
-          for (std::size_t s = 0; s < it[k].size(); ++s)
-            cand[k][s] = from[k][s] + t * (next[k][s] - from[k][s]);
-          project_power(cand[k]);
-        }
-        Evaluation cev = evaluate_gains(np, gains_of_iterate(np, cand));
-        const double j = cev.objective + mu * penalty_sum(cand);
-        if (!(j > best_after) || cev.common_violation > 1e-7) break;
-        best_after = j;
-        next = std::move(cand);
-        next_ev = std::move(cev);
+    for (double t = 2.0; t <= 64.0; t *= 2.0) {
+      Iterate cand = from;
+      for (std::size_t k = 0; k < it_.size(); ++k) {
+        for (std::size_t s = 0; s < it_[k].size(); ++s)
+          cand[k][s] = from[k][s] + t * (next[k][s] - from[k][s]);
+        project_power(cand[k]);
       }
+      Evaluation cev = evaluate_gains(np_, gains_of_iterate(np_, cand));
+      const double j = penalised(cev, cand);
+      if (!(j > best_after) || cev.common_violation > 1e-7) break;
+      best_after = j;
+      next = std::move(cand);
+      next_ev = std::move(cev);
     }
+    return best_after;
+  }
+
+  // An accepted candidate becomes the iterate; the start converges when the gain is small and
+  // the iterate rank one (or the penalty at its cap).
+  Step accept(const Iterate& from, Iterate next, Evaluation next_ev, double before, double after,
+              double surrogate_gain) {
+    const bool was_escape = std::exchange(escape_, false);
+    use_trial_ = false;
+    out_.revived = out_.revived || std::exchange(reviving_, false);
+    out_.trace.penalised_after.push_back(after);
+    const double best_after = o_.extrapolate ? extrapolate(from, next, next_ev, after) : after;
     // Progress: of the true penalised objective, and of the surrogate (which can climb while the
     // true objective sits on a flat [x]+ at 0).
-    const double surrogate_gain = res.x.empty() ? 0.0 : surrogate_start - res.objective;
     const double gain =
-        std::max(best_after - before, was_escape || ev.objective <= 0.0 ? surrogate_gain : 0.0);
-    it = std::move(next);
-    canonical(it);
-    ev = std::move(next_ev);
-    sanitise_common(np, it, ev);
-    out.trace.objective.push_back(ev.objective);
-    record(it);
-    ++out.iterations;
-    const bool small = gain <= o.tolerance * std::max(std::abs(before), 1e-3);
-    const bool rank_ok = rank_residual(it) <= o.rank_tolerance;
-    if (small && end_relaxed_phase(rank_ok)) continue;
-    if (small && (rank_ok || mu >= o.penalty_max)) {
+        std::max(best_after - before, was_escape || ev_.objective <= 0.0 ? surrogate_gain : 0.0);
+    it_ = std::move(next);
+    canonical(it_);
+    ev_ = std::move(next_ev);
+    sanitise_common(np_, it_, ev_);
+    out_.trace.objective.push_back(ev_.objective);
+    record(it_);
+    ++out_.iterations;
+    const bool small = gain <= o_.tolerance * std::max(std::abs(before), 1e-3);
+    const bool rank_ok = rank_residual(it_) <= o_.rank_tolerance;
+    if (small && end_relaxed_phase(rank_ok)) return Step::kUsed;
+    if (small && (rank_ok || mu_ >= o_.penalty_max)) {
       if (!was_escape && any_clipped()) {
-        escape = true;
-        continue;
+        escape_ = true;
+        return Step::kUsed;
       }
-      out.converged = true;
-      out.trace.stop_reason = rank_ok ? "converged" : "converged (rank-one residual above target)";
-      break;
+      out_.converged = true;
+      out_.trace.stop_reason = rank_ok ? "converged" : "converged (rank-one residual above target)";
+      return Step::kStop;
     }
-    mu = std::min(mu * o.penalty_growth, o.penalty_max);
+    return Step::kAccepted;
   }
-  if (out.trace.stop_reason.empty()) out.trace.stop_reason = "max_iterations";
-  out.trace.ms = std::chrono::duration<double, std::milli>(Clock::now() - t_start).count();
-  out.it = std::move(it);
-  out.mu = mu;
-  return out;
+
+  const Clock::time_point t_start_;
+  const PrecodingProblem& problem_;
+  const PrecodingProblem& np_;
+  const S2dcOptions& o_;
+  const std::optional<Clock::time_point> deadline_;
+  const double revive_;
+  const nlp::BlockForm form_;
+  StartOutcome out_;
+  Iterate it_;
+  Evaluation ev_;
+  double mu_;
+  // The trial step's start (the common-stream trial or the revival) while one is pending.
+  Iterate trial_it_;
+  Evaluation trial_ev_;
+  bool use_trial_ = false;
+  bool revival_tried_ = false;
+  bool reviving_ = false;  // the current trial is the revival (not the common-stream trial)
+  bool escape_ = false;
+  // The previous step's multipliers and the stream flags its surrogate was built with: the next
+  // surrogate with the same flags has the same layout, and its solve starts from them.
+  std::optional<nlp::Multipliers> duals_;
+  std::vector<std::vector<bool>> duals_flags_;
+  bool cold_retry_ = false;
+};
+
+StartOutcome run_start(const PrecodingProblem& problem, const PrecodingProblem& np, Iterate it,
+                       const S2dcOptions& o, std::optional<Clock::time_point> deadline,
+                       std::string name, int max_iterations, double mu0,
+                       const Iterate* trial = nullptr, double revive = 0.0) {
+  return StartRun(problem, np, std::move(it), o, deadline, std::move(name), mu0, trial, revive)
+      .run(max_iterations);
+}
+
+// ---------------------------------------------------------------------------------------------
+// precode's stages. The probe: every start gets a few DC iterations. The finalists: the most
+// promising starts continue to the budget. The polish: the exact direct NLP polishes the best
+// rank-one answers. The flat-region fallback: the direct NLP from the starts where every answer
+// is at F = 0. The starts of a stage are independent and run on the pool (results do not depend
+// on the thread count).
+
+// A probe job: a start (repaired), or its copy whose run revives a common stream.
+struct ProbeJob {
+  std::size_t start;
+  Iterate it;    // the repaired start
+  bool revived;  // the copy (its run_start gets `revive`)
+};
+
+// What one precode call carries from stage to stage.
+struct S2dcRun {
+  const PrecodingProblem& problem;
+  const PrecodingProblem np;  // noise-normalised
+  const S2dcOptions& o;
+  const std::optional<Clock::time_point> deadline;
+  WorkerPool& pool;
+  const std::vector<Start> starts;
+  std::vector<StartOutcome> outcomes;  // [0, originals): the starts'; then the revived copies
+  std::size_t originals = 0;
+  bool deadline_hit = false;
+
+  bool any_deadline() const {
+    return std::any_of(outcomes.begin(), outcomes.end(),
+                       [](const StartOutcome& so) { return so.hit_deadline; });
+  }
+};
+
+// Every start, then (revive_common_fraction > 0, no deadline) a copy of each start that sits at
+// F = 0 with a served UAV's common stream off, whose run revives that stream (see the option).
+// With a deadline the copies would take time from the starts themselves.
+std::vector<ProbeJob> probe_jobs(S2dcRun& run) {
+  const S2dcOptions& o = run.o;
+  std::vector<ProbeJob> jobs;
+  std::vector<ProbeJob> revived_jobs;
+  for (std::size_t i = 0; i < run.starts.size(); ++i) {
+    // A start whose common stream breaks Rc_i >= Rc_e has it scaled down until it holds (kept
+    // on when possible: a common stream that is off never turns on in the DC iterations).
+    Precoders sp = run.starts[i].precoders;
+    Evaluation sev = evaluate(run.problem, sp);
+    repair_common(run.problem, sp, sev);
+    Iterate it = iterate_from(run.problem, sp, run.problem.antennas);
+    if (o.revive_common_fraction > 0.0 && !run.deadline) {
+      Iterate sane = it;
+      Evaluation ev = evaluate_gains(run.np, gains_of_iterate(run.np, sane));
+      sanitise_common(run.np, sane, ev);
+      if (ev.objective <= 0.0 && revived(run.np, sane, o.revive_common_fraction))
+        revived_jobs.push_back({i, it, true});
+    }
+    jobs.push_back({i, std::move(it), false});
+  }
+  run.originals = jobs.size();
+  for (auto& j : revived_jobs) jobs.push_back(std::move(j));
+  return jobs;
+}
+
+void probe(S2dcRun& run) {
+  const S2dcOptions& o = run.o;
+  const int probe_iterations = std::min(o.probe_iterations, o.max_iterations);
+  const std::vector<ProbeJob> jobs = probe_jobs(run);
+  run.outcomes.resize(jobs.size());
+  run.pool.run(static_cast<int>(jobs.size()), [&](int i) {
+    const ProbeJob& job = jobs[static_cast<std::size_t>(i)];
+    const auto& s = run.starts[job.start];
+    const double mu0 = o.relaxed_phase ? 0.0 : o.penalty_initial;
+    // The unrepaired start is the common-stream trial of the first step (see StartRun).
+    const Iterate trial = iterate_from(run.problem, s.precoders, run.problem.antennas);
+    StartOutcome so = run_start(run.problem, run.np, job.it, o, run.deadline,
+                                job.revived ? s.name + "_revived" : s.name, probe_iterations, mu0,
+                                &trial, job.revived ? o.revive_common_fraction : 0.0);
+    // The start itself is a candidate too (the answer is never worse than where it began).
+    Evaluation ev0 = evaluate(run.problem, s.precoders);
+    if (ev0.objective > so.best_ev.objective && ev0.common_constraint_ok(1e-9)) {
+      so.best = s.precoders;
+      so.best_ev = std::move(ev0);
+      so.best_residual = 0.0;
+      so.recovered.push_back(so.best_ev.objective);
+    }
+    run.outcomes[static_cast<std::size_t>(i)] = std::move(so);
+  });
+  run.deadline_hit = run.any_deadline();
+}
+
+// The outcomes that continue after the probe: the `finalists` most promising starts, then the
+// most promising revived copy. Promise is the better of the best rank-one F so far and the SDR
+// iterate's F: a start whose streams are still of higher rank (a common stream serving several
+// GTs) can climb well above its rank-one recovery.
+std::vector<std::size_t> pick_finalists(const S2dcRun& run) {
+  const S2dcOptions& o = run.o;
+  const auto& outcomes = run.outcomes;
+  auto promise = [](const StartOutcome& so) {
+    return std::max(so.best_ev.objective,
+                    so.trace.objective.empty() ? 0.0 : so.trace.objective.back());
+  };
+  // The finalists are picked from the starts themselves (revived variants would displace the
+  // eventual winner: they climb faster in the probe), then the most promising revived variant
+  // joins them.
+  auto by_promise = [&](std::size_t from, std::size_t to) {
+    std::vector<std::size_t> v;
+    for (std::size_t i = from; i < to; ++i) v.push_back(i);
+    std::stable_sort(v.begin(), v.end(), [&](std::size_t a, std::size_t b) {
+      return promise(outcomes[a]) > promise(outcomes[b]);
+    });
+    return v;
+  };
+  // A finalist is a start that can still go on (not converged in the probe, budget left) and
+  // whose probe iterate is not another finalist's (two starts that meet in the probe, as SLNR
+  // and null-steering beams often do, would take two slots for one path).
+  auto can_go_on = [&](std::size_t i) {
+    return !outcomes[i].converged && outcomes[i].iterations < o.max_iterations;
+  };
+  const std::vector<std::size_t> order = by_promise(0, run.originals);
+  std::vector<std::size_t> picked;
+  for (const std::size_t i : order) {
+    if (picked.size() >= static_cast<std::size_t>(o.finalists)) break;
+    if (!can_go_on(i)) continue;
+    if (std::any_of(picked.begin(), picked.end(), [&](std::size_t f) {
+          return same_iterate(outcomes[f].it, outcomes[i].it, kSamePathTolerance);
+        }))
+      continue;
+    picked.push_back(i);
+  }
+  // One finalist with a common stream: such a start climbs slowly in the probe (its common
+  // stream serves several GTs, so its iterate stays of higher rank), and without it the
+  // common-stream optima are never reached (population instance 99: the three common-off starts
+  // end at 1.48, the direct NLP from the matched filter with a common stream at 4.42).
+  auto has_common = [&](std::size_t i) {
+    const Iterate& it = outcomes[i].it;
+    return std::any_of(it.begin(), it.end(), [](const auto& uav) {
+      return !uav.empty() && uav.front().squaredNorm() > 0.0;
+    });
+  };
+  if (o.common_finalist && picked.size() >= 2 &&
+      std::none_of(picked.begin(), picked.end(), has_common)) {
+    for (const std::size_t i : order) {
+      if (can_go_on(i) && has_common(i)) {
+        picked.back() = i;
+        break;
+      }
+    }
+  }
+  std::vector<std::size_t> go_on;
+  if (!run.deadline_hit) go_on = picked;
+  // Only copies whose revival was accepted: the others ran the start's own path.
+  for (const std::size_t r : by_promise(run.originals, outcomes.size())) {
+    const StartOutcome& so = outcomes[r];
+    if (!so.revived || run.deadline_hit || so.converged || so.iterations >= o.max_iterations)
+      continue;
+    go_on.push_back(r);
+    break;
+  }
+  return go_on;
+}
+
+// Appends a start's continuation `more` to its probe outcome `o`.
+void append_continuation(StartOutcome& o, StartOutcome&& more) {
+  o.hit_deadline = more.hit_deadline;
+  o.revived = o.revived || more.revived;
+  o.iterations += more.iterations;
+  o.converged = more.converged;
+  o.trace.stop_reason = more.trace.stop_reason;
+  o.recovered.insert(o.recovered.end(), more.recovered.begin() + 1, more.recovered.end());
+  for (std::size_t l = 1; l < more.trace.objective.size(); ++l)
+    o.trace.objective.push_back(more.trace.objective[l]);
+  auto append = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
+  append(o.trace.penalised_before, more.trace.penalised_before);
+  append(o.trace.penalised_after, more.trace.penalised_after);
+  append(o.trace.mu, more.trace.mu);
+  append(o.trace.step_ipopt_iterations, more.trace.step_ipopt_iterations);
+  append(o.trace.step_status, more.trace.step_status);
+  o.trace.rejected_steps += more.trace.rejected_steps;
+  o.trace.ipopt_iterations += more.trace.ipopt_iterations;
+  o.trace.ms += more.trace.ms;
+  if (more.best_ev.objective > o.best_ev.objective) {
+    o.best = std::move(more.best);
+    o.best_ev = std::move(more.best_ev);
+    o.best_residual = more.best_residual;
+  }
+}
+
+void run_finalists(S2dcRun& run, const std::vector<std::size_t>& go_on) {
+  const S2dcOptions& o = run.o;
+  run.pool.run(static_cast<int>(go_on.size()), [&](int f) {
+    const std::size_t i = go_on[static_cast<std::size_t>(f)];
+    StartOutcome& so = run.outcomes[i];
+    const int remaining = o.max_iterations - so.iterations;
+    // so.mu is already the weight of the next step (the run grows it after every step).
+    StartOutcome more =
+        run_start(run.problem, run.np, so.it, o, run.deadline, so.trace.start, remaining, so.mu,
+                  nullptr, i >= run.originals ? o.revive_common_fraction : 0.0);
+    append_continuation(so, std::move(more));
+  });
+  run.deadline_hit = run.deadline_hit || run.any_deadline();
+}
+
+// Outcomes by their best F (ties: the earlier start).
+std::vector<std::size_t> rank_outcomes(const S2dcRun& run) {
+  std::vector<std::size_t> ranked(run.outcomes.size());
+  for (std::size_t i = 0; i < ranked.size(); ++i) ranked[i] = i;
+  std::stable_sort(ranked.begin(), ranked.end(), [&](std::size_t a, std::size_t b) {
+    return run.outcomes[a].best_ev.objective > run.outcomes[b].best_ev.objective;
+  });
+  return ranked;
+}
+
+struct Polish {
+  std::vector<std::size_t> candidates;  // the outcomes polished, the starts' first
+  std::size_t originals = 0;            // candidates[0, originals) are starts
+  std::vector<Refined> polished;        // one per candidate; empty when the polish did not run
+  std::size_t chosen = 0;               // the best polished answer (index into candidates)
+};
+
+// The `polish_candidates` best answers of the starts, repeats of an answer dropped; the best
+// copy whose revival was accepted (a finalist or not) is polished as one more when it ends above
+// the last of them (so the revival never takes a polish away from a start).
+Polish polish_candidates(const S2dcRun& run, const std::vector<std::size_t>& ranked) {
+  Polish pl;
+  auto add_candidate = [&](std::size_t i) {
+    const bool repeat = std::any_of(pl.candidates.begin(), pl.candidates.end(), [&](std::size_t c) {
+      return same_beams(run.outcomes[c].best, run.outcomes[i].best, 1e-6);
+    });
+    if (!repeat) pl.candidates.push_back(i);
+  };
+  for (const std::size_t i : ranked) {
+    if (pl.candidates.size() >= static_cast<std::size_t>(run.o.polish_candidates)) break;
+    if (i < run.originals) add_candidate(i);
+  }
+  pl.originals = pl.candidates.size();
+  for (const std::size_t i : ranked) {
+    if (i < run.originals || !run.outcomes[i].revived) continue;
+    if (!pl.candidates.empty() &&
+        run.outcomes[i].best_ev.objective > run.outcomes[pl.candidates.back()].best_ev.objective)
+      add_candidate(i);
+    break;
+  }
+  return pl;
+}
+
+// The direct NLP polishes every candidate (on the pool, so the second costs no wall time on two
+// threads); the best polished answer is chosen.
+void run_polish(S2dcRun& run, Polish& pl, S2dcDiagnostics* diagnostics) {
+  const S2dcOptions& o = run.o;
+  nlp::SolverOptions so;
+  so.tol = 1e-7;
+  so.acceptable_tol = 1e-5;
+  so.max_iter = o.polish_max_iterations;
+  so.deadline = run.deadline;
+  so.warm_start = o.polish_warm_start;
+  if (o.polish_warm_start) so.mu_init = o.polish_mu_init;
+  const auto t_polish = Clock::now();
+  pl.polished.resize(pl.candidates.size());
+  run.pool.run(static_cast<int>(pl.candidates.size()), [&](int c) {
+    Refined& r = pl.polished[static_cast<std::size_t>(c)];
+    const StartOutcome& from = run.outcomes[pl.candidates[static_cast<std::size_t>(c)]];
+    r.pc = from.best;
+    r.ev = from.best_ev;
+    r.rr = refine_direct(run.problem, run.np, r.pc, r.ev, so, o.total_covariance_blocks);
+  });
+  for (std::size_t c = 1; c < pl.polished.size(); ++c)
+    if (pl.polished[c].ev.objective > pl.polished[pl.chosen].ev.objective) pl.chosen = c;
+  if (diagnostics) {
+    for (const auto& r : pl.polished) diagnostics->polish_ipopt_iterations += r.rr.iterations;
+    diagnostics->polish_ms =
+        std::chrono::duration<double, std::milli>(Clock::now() - t_polish).count();
+    diagnostics->polish_improved = pl.polished[pl.chosen].rr.improved;
+  }
+  for (const auto& r : pl.polished)
+    run.deadline_hit = run.deadline_hit || r.rr.status == nlp::SolveStatus::kTimeLimit;
+}
+
+struct Fallback {
+  std::vector<Refined> flat;  // the direct NLP from every start; empty when it did not run
+  std::size_t best = 0;       // index into flat of the answer; flat.size() or more: none better
+};
+
+// Flat-region fallback: where every answer ends at F = 0 (each DC path stuck where its rates
+// are stationary, e.g. a UAV whose GTs cannot out-rate its Eves with its common stream off),
+// the direct NLP is also run from the starts themselves, from Ipopt's cold barrier (the
+// starts are far from any answer); the best F is kept. It is decided on the starts' own
+// answers (what the call returns with the revival off), so a copy that ends barely above 0
+// cannot take the fallback away.
+Fallback flat_fallback(S2dcRun& run, const Polish& pl, std::size_t best,
+                       S2dcDiagnostics* diagnostics) {
+  const S2dcOptions& o = run.o;
+  const bool improved = !pl.polished.empty() && pl.polished[pl.chosen].rr.improved;
+  const double answer_f =
+      improved ? pl.polished[pl.chosen].ev.objective : run.outcomes[best].best_ev.objective;
+  double originals_f = 0.0;
+  if (pl.polished.empty()) {
+    for (std::size_t i = 0; i < run.originals; ++i)
+      originals_f = std::max(originals_f, run.outcomes[i].best_ev.objective);
+  } else {
+    for (std::size_t c = 0; c < pl.originals; ++c)
+      originals_f = std::max(originals_f, pl.polished[c].ev.objective);
+  }
+  Fallback fb;
+  fb.best = run.starts.size();
+  if (!o.flat_fallback || run.deadline_hit || !(originals_f <= 0.0)) return fb;
+  nlp::SolverOptions so;
+  so.tol = 1e-7;
+  so.acceptable_tol = 1e-5;
+  so.max_iter = o.flat_fallback_iterations;
+  so.deadline = run.deadline;
+  so.warm_start = false;
+  fb.flat = refine_starts(run.problem, run.np, run.starts, so, run.pool, o.total_covariance_blocks);
+  double f = answer_f;
+  for (std::size_t i = 0; i < fb.flat.size(); ++i) {
+    run.deadline_hit = run.deadline_hit || fb.flat[i].rr.status == nlp::SolveStatus::kTimeLimit;
+    if (diagnostics) diagnostics->fallback_ipopt_iterations += fb.flat[i].rr.iterations;
+    if (fb.flat[i].ev.objective > f && fb.flat[i].ev.common_constraint_ok(1e-9)) {
+      f = fb.flat[i].ev.objective;
+      fb.best = i;
+    }
+  }
+  return fb;
+}
+
+// The answer: the chosen start's best rank-one iterate, replaced by its polish when that
+// improved it and by the fallback's when that reached F > 0.
+void write_report(PrecodeReport& r, S2dcRun& run, std::size_t best, Polish& pl, Fallback& fb,
+                  S2dcDiagnostics* diagnostics) {
+  StartOutcome& o = run.outcomes[best];
+  r.precoders = o.best;
+  r.evaluation = o.best_ev;
+  r.rank_one_residual = o.best_residual;
+  r.iterations = o.iterations;
+  r.trace = o.recovered;
+  r.status = o.converged ? PrecodeStatus::kConverged : PrecodeStatus::kMaxIterations;
+  r.message = "start " + o.trace.start + ": " + o.trace.stop_reason;
+  if (!pl.polished.empty() && pl.polished[pl.chosen].rr.improved) {
+    r.precoders = std::move(pl.polished[pl.chosen].pc);
+    r.evaluation = std::move(pl.polished[pl.chosen].ev);
+    r.trace.push_back(r.evaluation.objective);
+    r.rank_one_residual = 0.0;
+    r.message += "; polished by the direct NLP";
+  }
+  const bool fell_back = fb.best < fb.flat.size();
+  if (fell_back) {
+    r.precoders = std::move(fb.flat[fb.best].pc);
+    r.evaluation = std::move(fb.flat[fb.best].ev);
+    r.trace.push_back(r.evaluation.objective);
+    r.rank_one_residual = 0.0;
+    r.message = "every answer at F = 0; the direct NLP from start " + run.starts[fb.best].name +
+                " reached F > 0";
+    // The answer is the NLP's: its solve's outcome is the status.
+    const nlp::SolveStatus st = fb.flat[fb.best].rr.status;
+    r.status = st == nlp::SolveStatus::kOptimal || st == nlp::SolveStatus::kAcceptable
+                   ? PrecodeStatus::kConverged
+                   : PrecodeStatus::kMaxIterations;
+  }
+  for (auto& out : run.outcomes) {
+    out.trace.final_objective = out.best_ev.objective;
+    if (diagnostics) diagnostics->starts.push_back(out.trace);
+  }
+  if (diagnostics)
+    diagnostics->chosen_start = fell_back ? run.starts[fb.best].name + "_fallback" : o.trace.start;
+  if (run.deadline_hit) {
+    r.status = PrecodeStatus::kDeadline;
+    r.message += " (deadline reached: best feasible iterate so far)";
+  }
 }
 
 }  // namespace
@@ -645,312 +1108,30 @@ PrecodeReport S2dcPrecoder::precode(const PrecodingProblem& problem, const Preco
   const auto deadline = deadline_after(t0, options_.deadline_ms);
   PrecodeReport r;
   r.method = "s2dc";
-  auto finish = [&]() {
-    r.solve_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-    return r;
-  };
   if (problem.served_count() == 0) {
     r = no_served_report(problem, r.method);
-    return finish();
-  }
-
-  const PrecodingProblem np = normalise(problem);
-  const std::vector<Start> starts =
-      standard_starts(problem, warm_start, options_.use_slnr_start, options_.use_mrt_starts,
-                      options_.mrt_common_fraction);
-
-  // Stage 1: every start gets a few DC iterations; stage 2: the most promising continue to the
-  // budget; stage 3: the exact direct NLP polishes the best rank-one answer. The starts of a
-  // stage are independent and run on `threads` threads (results do not depend on the count).
-  WorkerPool& pool = start_pool(options_.threads);
-  const int probe = std::min(options_.probe_iterations, options_.max_iterations);
-  // Probe jobs: every start, then (revive_common_fraction > 0, no deadline) a copy of each start
-  // that sits at F = 0 with a served UAV's common stream off, whose run revives that stream (see
-  // the option). With a deadline the copies would take time from the starts themselves.
-  struct ProbeJob {
-    std::size_t start;
-    Iterate it;    // the repaired start
-    bool revived;  // the copy (its run_start gets `revive`)
-  };
-  std::vector<ProbeJob> jobs;
-  std::vector<ProbeJob> revived_jobs;
-  for (std::size_t i = 0; i < starts.size(); ++i) {
-    // A start whose common stream breaks Rc_i >= Rc_e has it scaled down until it holds (kept
-    // on when possible: a common stream that is off never turns on in the DC iterations).
-    Precoders sp = starts[i].precoders;
-    Evaluation sev = evaluate(problem, sp);
-    repair_common(problem, sp, sev);
-    Iterate it = iterate_from(problem, sp, problem.antennas);
-    if (options_.revive_common_fraction > 0.0 && !deadline) {
-      Iterate sane = it;
-      Evaluation ev = evaluate_gains(np, gains_of_iterate(np, sane));
-      sanitise_common(np, sane, ev);
-      if (ev.objective <= 0.0 && revived(np, sane, options_.revive_common_fraction))
-        revived_jobs.push_back({i, it, true});
-    }
-    jobs.push_back({i, std::move(it), false});
-  }
-  const std::size_t originals = jobs.size();
-  for (auto& j : revived_jobs) jobs.push_back(std::move(j));
-  std::vector<StartOutcome> outcomes(jobs.size());
-  pool.run(static_cast<int>(jobs.size()), [&](int i) {
-    const ProbeJob& job = jobs[static_cast<std::size_t>(i)];
-    const auto& s = starts[job.start];
-    const double mu0 = options_.relaxed_phase ? 0.0 : options_.penalty_initial;
-    // The unrepaired start is the common-stream trial of the first step (see run_start).
-    const Iterate trial = iterate_from(problem, s.precoders, problem.antennas);
-    StartOutcome o = run_start(problem, np, job.it, options_, deadline,
-                               job.revived ? s.name + "_revived" : s.name, probe, mu0, &trial,
-                               job.revived ? options_.revive_common_fraction : 0.0);
-    // The start itself is a candidate too (the answer is never worse than where it began).
-    Evaluation ev0 = evaluate(problem, s.precoders);
-    if (ev0.objective > o.best_ev.objective && ev0.common_constraint_ok(1e-9)) {
-      o.best = s.precoders;
-      o.best_ev = std::move(ev0);
-      o.best_residual = 0.0;
-      o.recovered.push_back(o.best_ev.objective);
-    }
-    outcomes[static_cast<std::size_t>(i)] = std::move(o);
-  });
-  auto any_deadline = [&]() {
-    return std::any_of(outcomes.begin(), outcomes.end(),
-                       [](const StartOutcome& so) { return so.hit_deadline; });
-  };
-  bool deadline_hit = any_deadline();
-  // Stage 2: the `finalists` most promising starts continue. Promise is the better of the best
-  // rank-one F so far and the SDR iterate's F: a start whose streams are still of higher rank
-  // (a common stream serving several GTs) can climb well above its rank-one recovery.
-  auto promise = [](const StartOutcome& so) {
-    return std::max(so.best_ev.objective,
-                    so.trace.objective.empty() ? 0.0 : so.trace.objective.back());
-  };
-  // The finalists are picked from the starts themselves (revived variants would displace the
-  // eventual winner: they climb faster in the probe), then the most promising revived variant
-  // joins them.
-  auto by_promise = [&](std::size_t from, std::size_t to) {
-    std::vector<std::size_t> v;
-    for (std::size_t i = from; i < to; ++i) v.push_back(i);
-    std::stable_sort(v.begin(), v.end(), [&](std::size_t a, std::size_t b) {
-      return promise(outcomes[a]) > promise(outcomes[b]);
-    });
-    return v;
-  };
-  // A finalist is a start that can still go on (not converged in the probe, budget left) and
-  // whose probe iterate is not another finalist's (two starts that meet in the probe, as SLNR
-  // and null-steering beams often do, would take two slots for one path).
-  auto can_go_on = [&](std::size_t i) {
-    const StartOutcome& o = outcomes[i];
-    return !o.converged && o.iterations < options_.max_iterations;
-  };
-  const std::vector<std::size_t> order = by_promise(0, originals);
-  std::vector<std::size_t> picked;
-  for (const std::size_t i : order) {
-    if (picked.size() >= static_cast<std::size_t>(options_.finalists)) break;
-    if (!can_go_on(i)) continue;
-    if (std::any_of(picked.begin(), picked.end(), [&](std::size_t f) {
-          return same_iterate(outcomes[f].it, outcomes[i].it, kSamePathTolerance);
-        }))
-      continue;
-    picked.push_back(i);
-  }
-  // One finalist with a common stream: such a start climbs slowly in the probe (its common
-  // stream serves several GTs, so its iterate stays of higher rank), and without it the
-  // common-stream optima are never reached (population instance 99: the three common-off starts
-  // end at 1.48, the direct NLP from the matched filter with a common stream at 4.42).
-  auto has_common = [&](std::size_t i) {
-    const Iterate& it = outcomes[i].it;
-    return std::any_of(it.begin(), it.end(), [](const auto& uav) {
-      return !uav.empty() && uav.front().squaredNorm() > 0.0;
-    });
-  };
-  if (options_.common_finalist && picked.size() >= 2 &&
-      std::none_of(picked.begin(), picked.end(), has_common)) {
-    for (const std::size_t i : order) {
-      if (can_go_on(i) && has_common(i)) {
-        picked.back() = i;
-        break;
-      }
-    }
-  }
-  std::vector<std::size_t> go_on;
-  if (!deadline_hit) go_on = picked;
-  // Only copies whose revival was accepted: the others ran the start's own path.
-  for (const std::size_t r : by_promise(originals, outcomes.size())) {
-    const StartOutcome& o = outcomes[r];
-    if (!o.revived || deadline_hit || o.converged || o.iterations >= options_.max_iterations)
-      continue;
-    go_on.push_back(r);
-    break;
-  }
-  pool.run(static_cast<int>(go_on.size()), [&](int f) {
-    StartOutcome& o = outcomes[go_on[static_cast<std::size_t>(f)]];
-    const int remaining = options_.max_iterations - o.iterations;
-    // o.mu is already the weight of the next step (run_start grows it after every step).
-    StartOutcome more = run_start(
-        problem, np, o.it, options_, deadline, o.trace.start, remaining, o.mu, nullptr,
-        go_on[static_cast<std::size_t>(f)] >= originals ? options_.revive_common_fraction : 0.0);
-    o.hit_deadline = more.hit_deadline;
-    o.revived = o.revived || more.revived;
-    o.iterations += more.iterations;
-    o.converged = more.converged;
-    o.trace.stop_reason = more.trace.stop_reason;
-    o.recovered.insert(o.recovered.end(), more.recovered.begin() + 1, more.recovered.end());
-    for (std::size_t l = 1; l < more.trace.objective.size(); ++l)
-      o.trace.objective.push_back(more.trace.objective[l]);
-    auto append = [](auto& a, const auto& b) { a.insert(a.end(), b.begin(), b.end()); };
-    append(o.trace.penalised_before, more.trace.penalised_before);
-    append(o.trace.penalised_after, more.trace.penalised_after);
-    append(o.trace.mu, more.trace.mu);
-    append(o.trace.step_ipopt_iterations, more.trace.step_ipopt_iterations);
-    append(o.trace.step_status, more.trace.step_status);
-    o.trace.rejected_steps += more.trace.rejected_steps;
-    o.trace.ipopt_iterations += more.trace.ipopt_iterations;
-    o.trace.ms += more.trace.ms;
-    if (more.best_ev.objective > o.best_ev.objective) {
-      o.best = std::move(more.best);
-      o.best_ev = std::move(more.best_ev);
-      o.best_residual = more.best_residual;
-    }
-  });
-  deadline_hit = deadline_hit || any_deadline();
-  // Outcomes by their best F (ties: the earlier start), repeats of an answer dropped.
-  std::vector<std::size_t> ranked(outcomes.size());
-  for (std::size_t i = 0; i < ranked.size(); ++i) ranked[i] = i;
-  std::stable_sort(ranked.begin(), ranked.end(), [&](std::size_t a, std::size_t b) {
-    return outcomes[a].best_ev.objective > outcomes[b].best_ev.objective;
-  });
-  std::size_t best = ranked.front();
-  // Stage 3: the direct NLP polishes the `polish_candidates` best answers (on the pool, so the
-  // second costs no wall time on two threads); the best polished answer wins.
-  // The candidates come from the starts themselves; the best copy whose revival was accepted (a
-  // finalist or not) is polished as one more when it ends above the last of them (so the revival
-  // never takes a polish away from a start).
-  std::vector<std::size_t> candidates;
-  auto add_candidate = [&](std::size_t i) {
-    const bool repeat = std::any_of(candidates.begin(), candidates.end(), [&](std::size_t c) {
-      return same_beams(outcomes[c].best, outcomes[i].best, 1e-6);
-    });
-    if (!repeat) candidates.push_back(i);
-  };
-  for (const std::size_t i : ranked) {
-    if (candidates.size() >= static_cast<std::size_t>(options_.polish_candidates)) break;
-    if (i < originals) add_candidate(i);
-  }
-  const std::size_t polished_originals = candidates.size();
-  for (const std::size_t i : ranked) {
-    if (i < originals || !outcomes[i].revived) continue;
-    if (!candidates.empty() &&
-        outcomes[i].best_ev.objective > outcomes[candidates.back()].best_ev.objective)
-      add_candidate(i);
-    break;
-  }
-  std::vector<Refined> polished;
-  std::size_t chosen = 0;  // index into candidates / polished
-  if (options_.polish && !deadline_hit) {
-    nlp::SolverOptions so;
-    so.tol = 1e-7;
-    so.acceptable_tol = 1e-5;
-    so.max_iter = options_.polish_max_iterations;
-    so.deadline = deadline;
-    so.warm_start = options_.polish_warm_start;
-    if (options_.polish_warm_start) so.mu_init = options_.polish_mu_init;
-    const auto t_polish = Clock::now();
-    polished.resize(candidates.size());
-    pool.run(static_cast<int>(candidates.size()), [&](int c) {
-      Refined& pl = polished[static_cast<std::size_t>(c)];
-      const StartOutcome& from = outcomes[candidates[static_cast<std::size_t>(c)]];
-      pl.pc = from.best;
-      pl.ev = from.best_ev;
-      pl.rr = refine_direct(problem, np, pl.pc, pl.ev, so, options_.total_covariance_blocks);
-    });
-    for (std::size_t c = 1; c < polished.size(); ++c)
-      if (polished[c].ev.objective > polished[chosen].ev.objective) chosen = c;
-    best = candidates[chosen];
-    if (diagnostics) {
-      for (const auto& pl : polished) diagnostics->polish_ipopt_iterations += pl.rr.iterations;
-      diagnostics->polish_ms =
-          std::chrono::duration<double, std::milli>(Clock::now() - t_polish).count();
-      diagnostics->polish_improved = polished[chosen].rr.improved;
-    }
-    for (const auto& pl : polished)
-      deadline_hit = deadline_hit || pl.rr.status == nlp::SolveStatus::kTimeLimit;
-  }
-  // Flat-region fallback: where every answer ends at F = 0 (each DC path stuck where its rates
-  // are stationary, e.g. a UAV whose GTs cannot out-rate its Eves with its common stream off),
-  // the direct NLP is also run from the starts themselves, from Ipopt's cold barrier (the
-  // starts are far from any answer); the best F is kept. It is decided on the starts' own
-  // answers (what the call returns with the revival off), so a copy that ends barely above 0
-  // cannot take the fallback away.
-  double answer_f = outcomes[best].best_ev.objective;
-  if (!polished.empty() && polished[chosen].rr.improved) answer_f = polished[chosen].ev.objective;
-  double originals_f = 0.0;
-  if (polished.empty()) {
-    for (std::size_t i = 0; i < originals; ++i)
-      originals_f = std::max(originals_f, outcomes[i].best_ev.objective);
   } else {
-    for (std::size_t c = 0; c < polished_originals; ++c)
-      originals_f = std::max(originals_f, polished[c].ev.objective);
+    S2dcRun run{problem,
+                normalise(problem),
+                options_,
+                deadline,
+                start_pool(options_.threads),
+                standard_starts(problem, warm_start, options_.use_slnr_start,
+                                options_.use_mrt_starts, options_.mrt_common_fraction),
+                {},
+                0,
+                false};
+    probe(run);
+    run_finalists(run, pick_finalists(run));
+    const std::vector<std::size_t> ranked = rank_outcomes(run);
+    Polish pl = polish_candidates(run, ranked);
+    if (options_.polish && !run.deadline_hit) run_polish(run, pl, diagnostics);
+    const std::size_t best = pl.polished.empty() ? ranked.front() : pl.candidates[pl.chosen];
+    Fallback fb = flat_fallback(run, pl, best, diagnostics);
+    write_report(r, run, best, pl, fb, diagnostics);
   }
-  std::vector<Refined> flat;
-  std::size_t flat_best = starts.size();  // index into flat (starts.size(): none better)
-  if (options_.flat_fallback && !deadline_hit && originals_f <= 0.0) {
-    nlp::SolverOptions so;
-    so.tol = 1e-7;
-    so.acceptable_tol = 1e-5;
-    so.max_iter = options_.flat_fallback_iterations;
-    so.deadline = deadline;
-    so.warm_start = false;
-    flat = refine_starts(problem, np, starts, so, pool, options_.total_covariance_blocks);
-    double f = answer_f;
-    for (std::size_t i = 0; i < flat.size(); ++i) {
-      deadline_hit = deadline_hit || flat[i].rr.status == nlp::SolveStatus::kTimeLimit;
-      if (diagnostics) diagnostics->fallback_ipopt_iterations += flat[i].rr.iterations;
-      if (flat[i].ev.objective > f && flat[i].ev.common_constraint_ok(1e-9)) {
-        f = flat[i].ev.objective;
-        flat_best = i;
-      }
-    }
-  }
-  StartOutcome& o = outcomes[best];
-  r.precoders = o.best;
-  r.evaluation = o.best_ev;
-  r.rank_one_residual = o.best_residual;
-  r.iterations = o.iterations;
-  r.trace = o.recovered;
-  r.status = o.converged ? PrecodeStatus::kConverged : PrecodeStatus::kMaxIterations;
-  r.message = "start " + o.trace.start + ": " + o.trace.stop_reason;
-  if (!polished.empty() && polished[chosen].rr.improved) {
-    r.precoders = std::move(polished[chosen].pc);
-    r.evaluation = std::move(polished[chosen].ev);
-    r.trace.push_back(r.evaluation.objective);
-    r.rank_one_residual = 0.0;
-    r.message += "; polished by the direct NLP";
-  }
-  if (flat_best < flat.size()) {
-    r.precoders = std::move(flat[flat_best].pc);
-    r.evaluation = std::move(flat[flat_best].ev);
-    r.trace.push_back(r.evaluation.objective);
-    r.rank_one_residual = 0.0;
-    r.message = "every answer at F = 0; the direct NLP from start " + starts[flat_best].name +
-                " reached F > 0";
-    // The answer is the NLP's: its solve's outcome is the status.
-    const nlp::SolveStatus st = flat[flat_best].rr.status;
-    r.status = st == nlp::SolveStatus::kOptimal || st == nlp::SolveStatus::kAcceptable
-                   ? PrecodeStatus::kConverged
-                   : PrecodeStatus::kMaxIterations;
-  }
-  for (auto& out : outcomes) {
-    out.trace.final_objective = out.best_ev.objective;
-    if (diagnostics) diagnostics->starts.push_back(out.trace);
-  }
-  if (diagnostics)
-    diagnostics->chosen_start =
-        flat_best < flat.size() ? starts[flat_best].name + "_fallback" : o.trace.start;
-  if (deadline_hit) {
-    r.status = PrecodeStatus::kDeadline;
-    r.message += " (deadline reached: best feasible iterate so far)";
-  }
-  return finish();
+  r.solve_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  return r;
 }
 
 }  // namespace hetuav

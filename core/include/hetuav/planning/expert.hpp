@@ -1,4 +1,4 @@
-// The built-in heuristic, heterogeneity-aware expert (issue 7): deterministic, no learning.
+// The built-in heuristic, heterogeneity-aware expert: deterministic, no learning.
 //
 // Targets (once per scenario; GTs and Eves do not move): UAVs are taken in order of decreasing
 // capacity x coverage (ties: lower index). Each picks, among candidate points (a grid of

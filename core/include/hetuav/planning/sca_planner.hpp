@@ -1,4 +1,4 @@
-// SCA trajectory planner: the trajectory half of the paper's SCA-S2DC baseline (issue 8).
+// SCA trajectory planner: the trajectory half of the paper's SCA-S2DC baseline.
 //
 // Every slot the UAVs' next positions q_k are chosen jointly by successive convex approximation
 // (minorise-maximise) of a secrecy-rate-minus-energy surrogate on mean channels, each convex

@@ -1,4 +1,4 @@
-// The discrete precoding codebook of the coupled ISAC/MASAC baselines (issue 8): the agent picks
+// The discrete precoding codebook of the coupled ISAC/MASAC baselines: the agent picks
 // its UAV's precoding per slot instead of S2DC solving it.
 //
 // Entry c of the codebook (kCodebookSize = 6): beam family c / 3 (0: matched filter toward each

@@ -106,7 +106,7 @@ struct S2dcOptions {
   int polish_candidates = 2;
   /// The polish starts at the S2DC answer with small bound pushes and Ipopt's barrier at
   /// polish_mu_init (it then stays near that local optimum); false: Ipopt's cold defaults
-  /// (bound push 1e-2, mu_init 0.1), which move the start away first. On issue 3's first 20
+  /// (bound push 1e-2, mu_init 0.1), which move the start away first. On the population's first 20
   /// random problems the warm polish ended higher on 7 and lower on 1.
   bool polish_warm_start = true;
   double polish_mu_init = 1e-4;
@@ -128,7 +128,7 @@ struct S2dcOptions {
   /// 6 paper-4uav slots, 0.6 % with this on. Measured A/B (`hetuav-bench --s2dc-b`, 20 slots):
   /// expert motion, seeds 30 and 40, per-slot time -0..-10 % and mean F equal or higher (up to
   /// +10 % on paper-4uav and scale-2, seed 40); the warm-started paper-4uav episode -16 %; with
-  /// few GTs (random motion, seed 30) scale-2 +20 %; issue 3's population F sum 1125.68 ->
+  /// few GTs (random motion, seed 30) scale-2 +20 %; the population's F sum 1125.68 ->
   /// 1124.54 (3 instances up, 3 down).
   bool convex_hessian = true;
   bool use_slnr_start = true;
@@ -138,7 +138,7 @@ struct S2dcOptions {
   /// trial that Ipopt cannot make feasible within this many iterations is dropped (the start
   /// goes on from its repaired start) instead of taking ipopt_max_iterations in restoration.
   /// 20 made the expert's warm-started paper-4uav episode's p90 338 -> 258 ms (median equal),
-  /// but lost F on issue 3's population (F sum 1125.68 -> 1119.64; 80: 3.57 -> 0.91): the
+  /// but lost F on the population (F sum 1125.68 -> 1119.64; 80: 3.57 -> 0.91): the
   /// trials that win there need their iterations. Default: ipopt_max_iterations' value.
   int trial_max_iterations = 60;
   double ipopt_tolerance = 1e-6;  ///< Ipopt tol per step, the floor (see below)
@@ -169,7 +169,7 @@ struct S2dcOptions {
   /// was accepted, the most promising is one more finalist and the best is one more polish
   /// candidate when it ends above the last one. So without a deadline F is never lower than
   /// with the option off; with a deadline no copies run (they would take the starts' time).
-  /// Off by default for its cost: 0.05 raised F on 11 of issue 3's first 80 population
+  /// Off by default for its cost: 0.05 raised F on 11 of the first 80 population
   /// instances (none lower) at +25 % median time, but on expert-motion slots F barely moved for
   /// +17-103 % time (docs/bench-precode.md, "Flat region").
   double revive_common_fraction = 0.0;
@@ -181,7 +181,7 @@ struct S2dcOptions {
   /// chosen_start `<start>_fallback`. Skipped once the deadline is reached. A DC path stuck at
   /// F = 0 sits where its rates are stationary (a UAV whose GTs cannot out-rate its Eves
   /// privately, its common stream off); the exact NLP from the starts can still leave it
-  /// (issue 3's population instance 65: 0 -> 0.106). Costs a direct-NLP run, only where S2DC
+  /// (population instance 65: 0 -> 0.106). Costs a direct-NLP run, only where S2DC
   /// ends at 0.
   bool flat_fallback = true;
   int flat_fallback_iterations = 500;

@@ -1,4 +1,4 @@
-// S2DC against the direct NLP and the matched filter on issue 3's random population
+// S2DC against the direct NLP and the matched filter on the random population
 // (random_precoding_problem(7000 + t), t = 0..count-1): the counts of instances where S2DC is at
 // least as good, the F ratios and the solve times. The bench (`hetuav-bench --population N`)
 // and the unit test share it.
