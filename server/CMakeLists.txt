@@ -5,7 +5,10 @@ add_library(hetuav_server
   src/config.cpp
   src/metrics.cpp
   src/admission.cpp
-  src/service.cpp
+  src/http.cpp
+  src/lifecycle.cpp
+  src/transport.cpp
+  src/handlers.cpp
 )
 add_library(hetuav::server ALIAS hetuav_server)
 target_include_directories(hetuav_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

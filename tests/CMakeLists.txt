@@ -71,6 +71,13 @@ target_compile_definitions(client_tests PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_S
   HETUAV_TEST_POLICY_DIR="${PROJECT_BINARY_DIR}/test-policies")
 gtest_discover_tests(client_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_policy)
 
+# The server's parts on their own (metrics, admission, media types, routes; server/src).
+add_executable(server_tests server/test_server_parts.cpp)
+target_include_directories(server_tests PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
+target_link_libraries(server_tests PRIVATE hetuav_server PkgConfig::HTTPLIB GTest::gtest_main
+  hetuav_warnings)
+gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60)
+
 # The installed package: a separate project find_package()s it and drives an episode.
 add_test(NAME consumer.find_package_and_run
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})

@@ -55,6 +55,10 @@ std::string child_pointer(const std::string& pointer, std::size_t index) {
   return pointer + "/" + std::to_string(index);
 }
 
+std::string json_text(const json& j) {
+  return j.dump(-1, ' ', false, json::error_handler_t::replace);
+}
+
 json parse_json(std::string_view text) {
   try {
     return json::parse(text.begin(), text.end());

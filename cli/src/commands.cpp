@@ -87,35 +87,29 @@ std::string read_input(const std::string& path) {
 }  // namespace
 
 int run_precode(const std::string& body, std::ostream& out) {
-  auto dump = [](const nlohmann::json& j) {
-    return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
-  };
   try {
     const api::PrecodeRequest req = api::parse_precode_request(api::parse_json(body));
     const auto precoder = make_precoder(req.method, req.options);
     const PrecodeReport rep =
         precoder->precode(req.problem, req.warm_start ? &*req.warm_start : nullptr);
-    out << dump(api::precode_response(req, rep)) << "\n";
+    out << api::json_text(api::precode_response(req, rep)) << "\n";
     return 0;
   } catch (const api::ApiError& e) {
-    out << dump(api::problem_json(e)) << "\n";
+    out << api::json_text(api::problem_json(e)) << "\n";
     return 2;
   }
 }
 
 int run_plan(const std::string& body, const std::string& policies_dir, std::ostream& out) {
-  auto dump = [](const nlohmann::json& j) {
-    return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
-  };
   try {
     const api::PlanRequest req = api::parse_plan_request(api::parse_json(body));
     const api::PolicyRegistry reg = api::PolicyRegistry::load_dir(policies_dir);
     for (const auto& [file, err] : reg.errors())
       std::cerr << "policy " << file << " refused: " << err << "\n";
-    out << dump(api::plan(reg, req)) << "\n";
+    out << api::json_text(api::plan(reg, req)) << "\n";
     return 0;
   } catch (const api::ApiError& e) {
-    out << dump(api::problem_json(e)) << "\n";
+    out << api::json_text(api::problem_json(e)) << "\n";
     return 2;
   }
 }

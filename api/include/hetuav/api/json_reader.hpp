@@ -20,6 +20,10 @@ std::string child_pointer(const std::string& pointer, std::size_t index);
 
 /// Parses text into JSON; throws ApiError(kInvalidJson) with the byte offset on failure.
 json parse_json(std::string_view text);
+/// JSON as compact text, invalid UTF-8 in strings replaced by U+FFFD (a request's bytes that
+/// end up in an answer must not make the answer fail): the one way the service and the CLI
+/// write JSON.
+std::string json_text(const json& j);
 
 struct Range {
   double lo = -std::numeric_limits<double>::max();

@@ -1,0 +1,74 @@
+// Service::Impl, shared by the service's three parts: lifecycle.cpp (configuration, loading,
+// bind, run, drain, reload), transport.cpp (limits, pre-routing checks, errors, access log,
+// the route table's wiring) and handlers.cpp (the routes). Private to server/.
+#pragma once
+
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include "admission.hpp"
+#include "hetuav/api/json_reader.hpp"
+#include "hetuav/api/policy_file.hpp"
+#include "hetuav/runtime/worker_pool.hpp"
+#include "hetuav/server/service.hpp"
+#include "http.hpp"
+#include "metrics.hpp"
+
+namespace hetuav::server {
+
+struct Service::Impl {
+  ServerConfig cfg;
+  httplib::Server svr;
+  Metrics metrics;
+  SolverGate gate;
+  api::RequestLimits limits;
+  std::shared_ptr<spdlog::logger> log;
+  std::unique_ptr<WorkerPool> inference_pool;
+
+  mutable std::mutex state_mu;
+  std::shared_ptr<const api::PolicyRegistry> registry;
+  std::shared_ptr<const std::map<std::string, nlohmann::json>> scenarios;
+
+  std::atomic<int> listen_fd{-1};
+  int port = -1;
+  std::once_flag shutdown_once;
+  std::mutex run_mu;
+  bool run_started = false, stopped = false;
+  std::atomic<bool> draining{false};
+
+  explicit Impl(ServerConfig c);
+
+  // ---- lifecycle.cpp
+  std::shared_ptr<const api::PolicyRegistry> policies() const;
+  std::shared_ptr<const std::map<std::string, nlohmann::json>> scenario_set() const;
+  /// Loads policies and scenarios. At start-up a bad file is skipped (and logged); at reload
+  /// any bad file refuses the whole reload.
+  bool load(bool startup);
+
+  // ---- transport.cpp
+  /// Timeouts, limits, the hooks below, then the routes (register_routes).
+  void setup();
+  httplib::Server::HandlerResponse pre_route(const httplib::Request& req, httplib::Response& res);
+  void on_error(const httplib::Request& req, httplib::Response& res);
+  void on_logged(const httplib::Request& req, const httplib::Response& res);
+
+  // ---- handlers.cpp
+  using Fn = std::function<void(const httplib::Request&, httplib::Response&)>;
+  void register_routes();
+  Fn guarded(Fn fn);
+  int retry_after_s() const;
+  void precode(const httplib::Request& req, httplib::Response& res);
+  void plan(const httplib::Request& req, httplib::Response& res);
+  void evaluate(const httplib::Request& req, httplib::Response& res);
+  void scenario(const httplib::Request& req, httplib::Response& res);
+  void scenario_list(httplib::Response& res);
+  void readiness(httplib::Response& res);
+};
+
+}  // namespace hetuav::server

@@ -1,0 +1,187 @@
+// The service's transport: timeouts and limits, the pre-routing checks that refuse a request
+// before its body is read (framing, length, method, media type), problem bodies for httplib's
+// own errors, and the access log.
+#include <sys/socket.h>
+
+#include <algorithm>
+#include <cctype>
+
+#include "service_impl.hpp"
+
+namespace hetuav::server {
+
+using api::ApiError;
+using api::ErrorCode;
+using http::Clock;
+using http::find_route;
+using http::is_json_media_type;
+using http::lower;
+using http::request_id;
+using http::RequestContext;
+using http::RouteSpec;
+using http::seconds_since;
+using http::send_problem;
+using http::send_problem_and_close;
+using http::t_ctx;
+using http::trim;
+using nlohmann::json;
+
+httplib::Server::HandlerResponse Service::Impl::pre_route(const httplib::Request& req,
+                                                          httplib::Response& res) {
+  t_ctx = RequestContext{};
+  t_ctx.start = Clock::now();
+  t_ctx.id = request_id(req);
+  t_ctx.counted = true;
+  metrics.requests_in_flight++;
+  res.set_header("X-Request-Id", t_ctx.id);
+  using HR = httplib::Server::HandlerResponse;
+  try {
+    const RouteSpec* route = find_route(req.path);
+    if (route) t_ctx.route = route->path;
+    const bool has_te = req.has_header("Transfer-Encoding");
+    const bool has_len = req.has_header("Content-Length");
+    // Body framing first: whatever the route, a body we will not read ends the connection.
+    if (has_te) {
+      metrics.rejection("length_required");
+      send_problem_and_close(res, ApiError(ErrorCode::kLengthRequired, "",
+                                           "Transfer-Encoding bodies (chunked) are not "
+                                           "accepted; send the body with a Content-Length"));
+      return HR::Handled;
+    }
+    std::size_t length = 0;
+    if (has_len) {
+      // Differing Content-Length headers make the framing ambiguous (RFC 9112 6.3: an
+      // unrecoverable error); identical repeats are one value.
+      const std::string v = req.get_header_value("Content-Length");
+      const std::size_t copies = req.get_header_value_count("Content-Length");
+      for (std::size_t c = 1; c < copies; ++c)
+        if (req.get_header_value("Content-Length", c) != v) {
+          send_problem_and_close(
+              res, ApiError(ErrorCode::kBadRequest, "", "conflicting Content-Length headers"));
+          return HR::Handled;
+        }
+      if (v.empty() || v.size() > 19 ||
+          !std::all_of(v.begin(), v.end(), [](unsigned char c) { return std::isdigit(c); })) {
+        send_problem_and_close(
+            res, ApiError(ErrorCode::kBadRequest, "", "Content-Length is not a number"));
+        return HR::Handled;
+      }
+      length = std::stoull(v);
+      if (length > cfg.max_body_bytes) {
+        metrics.rejection("payload_too_large");
+        send_problem_and_close(res, ApiError(ErrorCode::kPayloadTooLarge, "",
+                                             "the body has " + v + " bytes; the limit is " +
+                                                 std::to_string(cfg.max_body_bytes)));
+        return HR::Handled;
+      }
+    }
+    if (!route) {
+      (length > 0 ? send_problem_and_close : send_problem)(
+          res, ApiError(ErrorCode::kNotFound, "", "no route " + req.path));
+      return HR::Handled;
+    }
+    const bool is_get = req.method == "GET" || req.method == "HEAD";
+    if ((route->post && req.method != "POST") || (!route->post && !is_get)) {
+      res.set_header("Allow", route->methods);
+      (length > 0 ? send_problem_and_close : send_problem)(
+          res, ApiError(ErrorCode::kMethodNotAllowed, "",
+                        req.method + " is not allowed on " + route->path +
+                            " (allowed: " + route->methods + ")"));
+      return HR::Handled;
+    }
+    if (route->post) {
+      if (!has_len) {
+        metrics.rejection("length_required");
+        send_problem_and_close(
+            res, ApiError(ErrorCode::kLengthRequired, "", "a POST body needs a Content-Length"));
+        return HR::Handled;
+      }
+      const std::string enc = lower(trim(req.get_header_value("Content-Encoding")));
+      if (req.has_header("Content-Encoding") && enc != "identity") {
+        metrics.rejection("unsupported_media_type");
+        send_problem_and_close(
+            res, ApiError(ErrorCode::kUnsupportedMediaType, "",
+                          "Content-Encoding '" + enc + "' is not accepted; send identity JSON"));
+        return HR::Handled;
+      }
+      if (!is_json_media_type(req.get_header_value("Content-Type"))) {
+        metrics.rejection("unsupported_media_type");
+        send_problem_and_close(
+            res, ApiError(ErrorCode::kUnsupportedMediaType, "",
+                          "Content-Type must be application/json (charset utf-8), got '" +
+                              req.get_header_value("Content-Type") + "'"));
+        return HR::Handled;
+      }
+    }
+  } catch (const std::exception& e) {
+    log->error("[{}] pre-routing: {}", t_ctx.id, e.what());
+    send_problem_and_close(res, ApiError(ErrorCode::kInternal, "", "internal error"));
+    return HR::Handled;
+  }
+  return HR::Unhandled;
+}
+
+// Fills a problem body for errors httplib produces itself (malformed request line, URI too
+// long, ...). Our own responses already carry a body.
+void Service::Impl::on_error(const httplib::Request&, httplib::Response& res) {
+  if (!res.body.empty() || res.content_length_ > 0) return;
+  ErrorCode code = ErrorCode::kBadRequest;
+  if (res.status == 404) code = ErrorCode::kNotFound;
+  if (res.status >= 500) code = ErrorCode::kInternal;
+  std::string detail = "malformed HTTP request";
+  if (res.status == 414) detail = "request URI too long";
+  if (res.status == 416) detail = "Range requests are not supported";
+  ApiError e(code, "", detail);
+  json j = api::problem_json(e);
+  j["status"] = res.status;
+  res.set_content(http::body_text(j), "application/problem+json");
+}
+
+void Service::Impl::on_logged(const httplib::Request& req, const httplib::Response& res) {
+  try {
+    const double secs = t_ctx.counted ? seconds_since(t_ctx.start) : 0.0;
+    metrics.request(t_ctx.counted ? t_ctx.route : "other", res.status, secs);
+    if (t_ctx.counted) metrics.requests_in_flight--;
+    if (cfg.access_log)
+      log->info("access id={} remote={} method={} path={} status={} bytes={} ms={:.3f}",
+                t_ctx.id.empty() ? "-" : t_ctx.id, req.remote_addr, req.method,
+                t_ctx.route == "other" ? "(other)" : req.path, res.status,
+                res.body.size() + res.content_length_, secs * 1e3);
+    if (res.status >= 500 && res.status != 503)
+      log->error("id={} {} {} -> {}", t_ctx.id, req.method, req.path, res.status);
+  } catch (...) {  // the logger must never throw into httplib
+  }
+  t_ctx = RequestContext{};
+}
+
+void Service::Impl::setup() {
+  const int threads = cfg.http_threads;
+  svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
+  svr.set_read_timeout(cfg.read_timeout_s, 0);
+  svr.set_write_timeout(cfg.write_timeout_s, 0);
+  svr.set_keep_alive_timeout(cfg.keepalive_timeout_s);
+  svr.set_keep_alive_max_count(static_cast<size_t>(cfg.keepalive_max_requests));
+  svr.set_tcp_nodelay(true);
+  svr.set_payload_max_length(cfg.max_body_bytes);
+  // SO_REUSEADDR only: no SO_REUSEPORT, so a second instance on the port fails to bind
+  // instead of silently sharing it. The socket is remembered to raise the listen backlog.
+  svr.set_socket_options([this](int fd) {
+    int yes = 1;
+    ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    listen_fd = fd;
+  });
+  svr.set_pre_routing_handler(
+      [this](const httplib::Request& req, httplib::Response& res) { return pre_route(req, res); });
+  svr.set_error_handler(
+      [this](const httplib::Request& req, httplib::Response& res) { on_error(req, res); });
+  svr.set_exception_handler(
+      [this](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
+        log->error("[{}] exception escaped a handler", t_ctx.id);
+        send_problem(res, ApiError(ErrorCode::kInternal, "", "internal error"));
+      });
+  svr.set_logger(
+      [this](const httplib::Request& req, const httplib::Response& res) { on_logged(req, res); });
+  register_routes();
+}
+
+}  // namespace hetuav::server

@@ -1,0 +1,147 @@
+// The server's parts on their own: Prometheus rendering (histogram semantics, labels), the
+// solver gate's admission (workers, queue, timeouts, fairness to the queue), the JSON
+// media-type parser and the route table.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <future>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "admission.hpp"
+#include "http.hpp"
+#include "metrics.hpp"
+
+namespace {
+
+using hetuav::server::Histogram;
+using hetuav::server::Metrics;
+using hetuav::server::SolverGate;
+using namespace std::chrono_literals;
+
+// The value of the sample line `name` (with its labels exactly as rendered), or NaN.
+double sample(const std::string& text, const std::string& name) {
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind(name + " ", 0) == 0) return std::stod(line.substr(name.size() + 1));
+  return std::nan("");
+}
+
+TEST(Metrics, HistogramBucketsAreCumulativeWithInfinityLast) {
+  Histogram h({0.1, 1.0});
+  for (double v : {0.05, 0.1, 0.5, 2.0, 3.0}) h.observe(v);
+  std::string out;
+  h.render(out, "x", "k=\"v\"");
+  EXPECT_EQ(sample(out, "x_bucket{k=\"v\",le=\"0.10000000000000001\"}"), 2.0);  // le is inclusive
+  EXPECT_EQ(sample(out, "x_bucket{k=\"v\",le=\"1\"}"), 3.0);
+  EXPECT_EQ(sample(out, "x_bucket{k=\"v\",le=\"+Inf\"}"), 5.0);
+  EXPECT_DOUBLE_EQ(sample(out, "x_sum{k=\"v\"}"), 5.65);
+  EXPECT_EQ(sample(out, "x_count{k=\"v\"}"), 5.0);
+}
+
+TEST(Metrics, RenderCountsByRouteCodeMethodAndReason) {
+  Metrics m;
+  m.request("/v1/precode", 200, 0.002);
+  m.request("/v1/precode", 200, 0.004);
+  m.request("/v1/precode", 503, 0.0001);
+  m.solve("s2dc", "converged", 12, 0.3);
+  m.rejection("solver_queue_full");
+  m.policy_reload(false);
+  m.solves_in_flight = 2;
+  m.ready = true;
+  const std::string text = m.render();
+  EXPECT_EQ(sample(text, "hetuav_http_requests_total{route=\"/v1/precode\",code=\"200\"}"), 2.0);
+  EXPECT_EQ(sample(text, "hetuav_http_requests_total{route=\"/v1/precode\",code=\"503\"}"), 1.0);
+  EXPECT_EQ(sample(text, "hetuav_http_request_duration_seconds_count{route=\"/v1/precode\"}"), 3.0);
+  EXPECT_EQ(sample(text, "hetuav_solves_total{method=\"s2dc\",status=\"converged\"}"), 1.0);
+  EXPECT_EQ(sample(text, "hetuav_solve_iterations_total{method=\"s2dc\"}"), 12.0);
+  EXPECT_EQ(sample(text, "hetuav_rejections_total{reason=\"solver_queue_full\"}"), 1.0);
+  EXPECT_EQ(sample(text, "hetuav_policy_reloads_total{result=\"refused\"}"), 1.0);
+  EXPECT_EQ(sample(text, "hetuav_policy_reloads_total{result=\"ok\"}"), 0.0);
+  EXPECT_EQ(sample(text, "hetuav_solves_in_flight"), 2.0);
+  EXPECT_EQ(sample(text, "hetuav_ready"), 1.0);
+  // Every sample's metric has its HELP and TYPE lines (exposition format 0.0.4).
+  std::istringstream in(text);
+  std::string line;
+  const std::regex sample_line(R"(^(hetuav_[a-z_]+?)(_bucket|_sum|_count)?(\{.*\})? \S+$)");
+  while (std::getline(in, line)) {
+    if (line.rfind("#", 0) == 0) continue;
+    std::smatch m2;
+    ASSERT_TRUE(std::regex_match(line, m2, sample_line)) << line;
+    const std::string base = m2[1].str();
+    const bool typed = text.find("# TYPE " + base + " ") != std::string::npos ||
+                       text.find("# TYPE " + base + m2[2].str() + " ") != std::string::npos;
+    EXPECT_TRUE(typed) << line;
+  }
+}
+
+TEST(SolverGate, AdmitsUpToTheWorkersThenQueuesThenRefuses) {
+  SolverGate gate(1, 1);
+  const auto soon = SolverGate::Clock::now() + 2s;
+  ASSERT_EQ(gate.enter(soon), SolverGate::Admit::kAdmitted);
+  EXPECT_EQ(gate.active(), 1);
+  // The queue's one place: a waiter that gets the worker when it is left.
+  auto waiter = std::async(std::launch::async, [&] { return gate.enter(soon); });
+  while (gate.queued() == 0) std::this_thread::sleep_for(1ms);
+  // Queue full: refused at once.
+  const auto t0 = SolverGate::Clock::now();
+  EXPECT_EQ(gate.enter(soon), SolverGate::Admit::kQueueFull);
+  EXPECT_LT(SolverGate::Clock::now() - t0, 1s);
+  gate.leave();
+  EXPECT_EQ(waiter.get(), SolverGate::Admit::kAdmitted);
+  EXPECT_EQ(gate.active(), 1);
+  EXPECT_EQ(gate.queued(), 0);
+  gate.leave();
+  EXPECT_EQ(gate.active(), 0);
+}
+
+TEST(SolverGate, AWaiterTimesOutAndLeavesTheQueue) {
+  SolverGate gate(1, 2);
+  ASSERT_EQ(gate.enter(SolverGate::Clock::now() + 1s), SolverGate::Admit::kAdmitted);
+  EXPECT_EQ(gate.enter(SolverGate::Clock::now() + 20ms), SolverGate::Admit::kTimedOut);
+  EXPECT_EQ(gate.queued(), 0);
+  {
+    SolverGate::Slot slot(gate);  // the first admission's slot, left at the end of the scope
+  }
+  EXPECT_EQ(gate.active(), 0);
+  EXPECT_EQ(gate.enter(SolverGate::Clock::now()), SolverGate::Admit::kAdmitted);
+  gate.leave();
+}
+
+TEST(SolverGate, MeanSolveTimeIsAnExponentialAverage) {
+  SolverGate gate(1, 0);
+  EXPECT_EQ(gate.mean_solve_seconds(), 0.0);
+  gate.record_solve(1.0);
+  EXPECT_DOUBLE_EQ(gate.mean_solve_seconds(), 1.0);
+  gate.record_solve(2.0);
+  EXPECT_DOUBLE_EQ(gate.mean_solve_seconds(), 1.2);
+}
+
+TEST(Http, JsonMediaTypes) {
+  using hetuav::server::http::is_json_media_type;
+  for (const char* ok : {"application/json", "Application/JSON", "application/json; charset=utf-8",
+                         "application/json;charset=\"UTF-8\"", "application/json ; charset=utf8",
+                         "application/problem+json", "application/json;"})
+    EXPECT_TRUE(is_json_media_type(ok)) << ok;
+  for (const char* bad : {"", "text/json", "application/xml", "application/+json",
+                          "application/json; charset=latin-1", "application/json; boundary=x",
+                          "application/json; charset", "application/jsonx", "multipart/form-data"})
+    EXPECT_FALSE(is_json_media_type(bad)) << bad;
+}
+
+TEST(Http, RoutesAndTheScenarioTemplate) {
+  using hetuav::server::http::find_route;
+  ASSERT_NE(find_route("/v1/precode"), nullptr);
+  EXPECT_TRUE(find_route("/v1/precode")->post);
+  EXPECT_STREQ(find_route("/livez")->methods, "GET, HEAD");
+  EXPECT_STREQ(find_route("/v1/scenarios/paper-4uav")->path, "/v1/scenarios/{name}");
+  EXPECT_EQ(find_route("/v1/scenarios/"), nullptr);
+  EXPECT_EQ(find_route("/v1/scenarios/a/b"), nullptr);
+  EXPECT_EQ(find_route("/v1/precode/"), nullptr);
+  EXPECT_EQ(find_route("/nope"), nullptr);
+}
+
+}  // namespace
