@@ -172,4 +172,30 @@ PlanReply parse_plan_response(const json& body) {
   return out;
 }
 
+std::vector<PolicyInfo> parse_policies_response(const json& body) {
+  ObjectReader r(body, "", Nulls::kAbsent);
+  std::vector<PolicyInfo> out;
+  const json& list = read_array(r.required("policies"), "/policies");
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const std::string at = child_pointer("/policies", i);
+    ObjectReader p(list[i], at, Nulls::kAbsent);
+    PolicyInfo info;
+    info.name = p.string("name");
+    info.version = p.string("version");
+    info.sha256 = p.string("sha256");
+    info.scenario = p.has("scenario") ? p.string("scenario") : "";
+    info.agents = static_cast<int>(p.integer("agents", 1, 64));
+    for (const auto& a : read_array(p.required("uav_agent"), p.at("uav_agent")))
+      info.uav_agent.push_back(static_cast<int>(read_integer(a, p.at("uav_agent"), 0, 63)));
+    ObjectReader arch(p.required("architecture"), p.at("architecture"), Nulls::kAbsent);
+    info.actions = static_cast<int>(arch.integer("actions", 1, 1 << 20));
+    ObjectReader enc(p.required("action_encoding"), p.at("action_encoding"), Nulls::kAbsent);
+    for (const auto& v : read_array(enc.required("speed_levels_mps"), enc.at("speed_levels_mps")))
+      info.speed_levels_mps.push_back(read_number(v, enc.at("speed_levels_mps")));
+    info.coupled = enc.has("precoding_codebook");
+    out.push_back(std::move(info));
+  }
+  return out;
+}
+
 }  // namespace hetuav::api

@@ -11,6 +11,7 @@
 
 #include "hetuav/api/errors.hpp"
 #include "hetuav/api/json_reader.hpp"
+#include "hetuav/api/scenario_json.hpp"
 
 // Last: <resolv.h>, which httplib pulls in, defines the macro _res that Eigen uses as a name.
 #include <httplib.h>
@@ -142,18 +143,25 @@ struct Client::Impl {
               std::to_string(rng() % 100000) + "-";
   }
 
+  Result<json> call_json(const std::string& method, const std::string& path, const json* body) {
+    const std::string payload = body ? api::json_text(*body) : std::string();
+    return call(method, path, body ? &payload : nullptr, false, nullptr);
+  }
+
   double backoff_s(int retry) {
     const double cap =
         std::min(opt.backoff_max_ms, opt.backoff_initial_ms * std::pow(2.0, retry - 1)) / 1e3;
     return std::uniform_real_distribution<double>(0.0, cap)(rng);
   }
 
-  Result<json> call(const std::string& method, const std::string& path, const json* body,
+  // One route with retries: POST `body` (GET when null). A 2xx body is parsed as JSON, or
+  // with raw_text kept as text in *text_out.
+  Result<json> call(const std::string& method, const std::string& path, const std::string* body,
                     bool raw_text, std::string* text_out) {
     const auto start = Clock::now();
     const std::string rid = id_base + std::to_string(++counter);
     const httplib::Headers headers = {{"X-Request-Id", rid}};
-    const std::string payload = body ? body->dump() : std::string();
+    const std::string payload = body ? *body : std::string();
     ClientError err;
     err.request_id = rid;
     for (int attempt = 1;; ++attempt) {
@@ -233,8 +241,12 @@ Client& Client::operator=(Client&&) noexcept = default;
 const ClientStats& Client::stats() const { return impl_->stats; }
 const ClientOptions& Client::options() const { return impl_->opt; }
 
-Result<json> Client::call(const std::string& method, const std::string& path, const json* body) {
-  return impl_->call(method, path, body, false, nullptr);
+Result<std::string> Client::call(const std::string& method, const std::string& path,
+                                 const std::string* body) {
+  std::string text;
+  auto r = impl_->call(method, path, body, true, &text);
+  if (!r.ok()) return r.error();
+  return text;
 }
 
 namespace {
@@ -259,7 +271,7 @@ Result<T> then(Result<json>&& r, F&& f) {
 Result<PrecodeReport> Client::precode(const PrecodingProblem& problem, const std::string& method,
                                       const MethodOptions& options, const Precoders* warm_start) {
   const json body = api::precode_request_json(problem, method, options, warm_start);
-  return then<PrecodeReport>(call("POST", "/v1/precode", &body), [&](const json& j) {
+  return then<PrecodeReport>(impl_->call_json("POST", "/v1/precode", &body), [&](const json& j) {
     return api::parse_precode_response(j, problem);
   });
 }
@@ -267,7 +279,7 @@ Result<PrecodeReport> Client::precode(const PrecodingProblem& problem, const std
 Result<EvaluateReply> Client::evaluate(const PrecodingProblem& problem,
                                        const Precoders& precoders) {
   const json body = api::evaluate_request_json(problem, precoders);
-  return then<EvaluateReply>(call("POST", "/v1/evaluate", &body), [](const json& j) {
+  return then<EvaluateReply>(impl_->call_json("POST", "/v1/evaluate", &body), [](const json& j) {
     EvaluateReply r;
     r.objective_bps_hz = j.at("objective_bps_hz").get<double>();
     r.sum_secrecy_bps_hz = j.at("sum_secrecy_bps_hz").get<double>();
@@ -282,24 +294,30 @@ Result<EvaluateReply> Client::evaluate(const PrecodingProblem& problem,
 
 Result<api::PlanReply> Client::plan(const api::PlanRequest& request) {
   const json body = api::plan_request_json(request);
-  return then<api::PlanReply>(call("POST", "/v1/plan", &body),
+  return then<api::PlanReply>(impl_->call_json("POST", "/v1/plan", &body),
                               [](const json& j) { return api::parse_plan_response(j); });
 }
 
-Result<json> Client::policies() { return call("GET", "/v1/policies", nullptr); }
-Result<json> Client::scenario(const std::string& name) {
-  return call("GET", "/v1/scenarios/" + name, nullptr);
+Result<std::vector<api::PolicyInfo>> Client::policies() {
+  return then<std::vector<api::PolicyInfo>>(
+      impl_->call_json("GET", "/v1/policies", nullptr),
+      [](const json& j) { return api::parse_policies_response(j); });
+}
+
+Result<Scenario> Client::scenario(const std::string& name) {
+  return then<Scenario>(impl_->call_json("GET", "/v1/scenarios/" + name, nullptr),
+                        [](const json& j) { return api::scenario_from_json(j); });
 }
 
 Result<bool> Client::live() {
-  auto r = call("GET", "/livez", nullptr);
+  auto r = impl_->call_json("GET", "/livez", nullptr);
   if (r.ok()) return true;
   if (r.error().status == 503) return false;
   return r.error();
 }
 
 Result<bool> Client::ready() {
-  auto r = call("GET", "/readyz", nullptr);
+  auto r = impl_->call_json("GET", "/readyz", nullptr);
   if (r.ok()) return true;
   if (r.error().kind == ClientError::Kind::kSaturated) return false;
   return r.error();

@@ -136,10 +136,40 @@ TEST(Client, EvaluateAndPlanMatchTheCore) {
   EXPECT_EQ(plan.value().policy_sha256, want.policy_sha256);
 }
 
+TEST(Client, PoliciesAndScenariosAreTyped) {
+  LiveServer srv;
+  Client c(fast(srv.url()));
+  const auto policies = c.policies();
+  ASSERT_TRUE(policies.ok()) << policies.error().message();
+  const auto reg = hetuav::api::PolicyRegistry::load_dir(HETUAV_TEST_POLICY_DIR);
+  ASSERT_EQ(policies.value().size(), reg.names().size());
+  const hetuav::api::PolicyInfo& p = policies.value().front();
+  const hetuav::api::Policy* want = reg.find(p.name);
+  ASSERT_NE(want, nullptr) << p.name;
+  EXPECT_EQ(p.sha256, want->sha256);
+  EXPECT_EQ(p.agents, static_cast<int>(want->agents.size()));
+  EXPECT_EQ(p.uav_agent, want->uav_agent);
+  EXPECT_EQ(p.actions, want->config.actions);
+  EXPECT_EQ(p.speed_levels_mps, want->speed_levels_mps);
+  EXPECT_EQ(p.coupled, want->codebook > 0);
+
+  const auto sc = c.scenario("paper-4uav");
+  ASSERT_TRUE(sc.ok()) << sc.error().message();
+  const auto local = scenario("paper-4uav");
+  ASSERT_EQ(sc.value().uavs.size(), local.uavs.size());
+  for (std::size_t k = 0; k < local.uavs.size(); ++k) {
+    EXPECT_EQ(sc.value().uavs[k].position.x(), local.uavs[k].position.x());
+    EXPECT_EQ(sc.value().uavs[k].capacity, local.uavs[k].capacity);
+  }
+  EXPECT_EQ(sc.value().gts.size(), local.gts.size());
+  EXPECT_EQ(sc.value().eves.size(), local.eves.size());
+  EXPECT_EQ(sc.value().params.slots, local.params.slots);
+}
+
 TEST(Client, HttpErrorsCarryCodeAndPointerWithoutRetrying) {
   LiveServer srv;
   Client c(fast(srv.url()));
-  const nlohmann::json bad = {{"uavs", nlohmann::json::array()}};
+  const std::string bad = R"({"uavs": []})";
   const auto r = c.call("POST", "/v1/precode", &bad);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.error().kind, ClientError::Kind::kHttp);

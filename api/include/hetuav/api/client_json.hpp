@@ -41,6 +41,18 @@ struct PlanReply {
   double inference_ms = 0.0;
 };
 
+/// A policy as GET /v1/policies lists it.
+struct PolicyInfo {
+  std::string name, version, sha256, scenario;
+  int agents = 0;              ///< actor networks
+  std::vector<int> uav_agent;  ///< each UAV's actor
+  int actions = 0;             ///< the action head's size
+  std::vector<double> speed_levels_mps;
+  bool coupled = false;  ///< an action also picks a precoding codebook entry
+};
+/// Parses a /v1/policies response (ApiError on a malformed body).
+std::vector<PolicyInfo> parse_policies_response(const nlohmann::json& body);
+
 /// A /v1/plan request for a swarm state.
 nlohmann::json plan_request_json(const PlanRequest& request);
 /// Parses a /v1/plan response (ApiError on a malformed body).

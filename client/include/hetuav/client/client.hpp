@@ -8,13 +8,14 @@
 
 #include <cstdint>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <variant>
+#include <vector>
 
 #include "hetuav/api/client_json.hpp"
 #include "hetuav/model/rates.hpp"
+#include "hetuav/model/scenario.hpp"
 #include "hetuav/precoding/precoder.hpp"
 
 namespace hetuav::client {
@@ -100,17 +101,19 @@ class Client {
                                 const Precoders* warm_start = nullptr);
   Result<EvaluateReply> evaluate(const PrecodingProblem& problem, const Precoders& precoders);
   Result<api::PlanReply> plan(const api::PlanRequest& request);
-  /// The policy manifests (GET /v1/policies).
-  Result<nlohmann::json> policies();
-  Result<nlohmann::json> scenario(const std::string& name);
+  /// The policies the service serves (GET /v1/policies).
+  Result<std::vector<api::PolicyInfo>> policies();
+  /// A named scenario (GET /v1/scenarios/{name}), as the core type.
+  Result<Scenario> scenario(const std::string& name);
   /// true when the server answers 200 (false for 503: draining).
   Result<bool> live();
   Result<bool> ready();
   Result<std::string> metrics();
 
-  /// Any route: POST a JSON body (or GET when body is null); 2xx bodies are parsed as JSON.
-  Result<nlohmann::json> call(const std::string& method, const std::string& path,
-                              const nlohmann::json* body);
+  /// Any route, with the same retries: POST `body` (JSON text; GET when null); the 2xx body as
+  /// text.
+  Result<std::string> call(const std::string& method, const std::string& path,
+                           const std::string* body);
 
   const ClientStats& stats() const;
   const ClientOptions& options() const;
