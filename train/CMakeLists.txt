@@ -6,7 +6,10 @@ add_library(hetuav_train
   src/replay.cpp
   src/llm_expert.cpp
   src/config.cpp
-  src/pipeline.cpp)
+  src/collect.cpp
+  src/distill.cpp
+  src/adapt.cpp
+  src/export_eval.cpp)
 target_include_directories(hetuav_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hetuav_train PUBLIC hetuav::api hetuav_sim ${TORCH_LIBRARIES}
   PRIVATE PkgConfig::HTTPLIB hetuav_warnings)
