@@ -526,6 +526,20 @@ TEST(Config, PresetsAndErrors) {
             std::string::npos);
   EXPECT_NE(error_of({{"adapt", {{"batch", "big"}}}}).find("configuration"), std::string::npos);
   EXPECT_NE(error_of({{"preset", "huge"}}).find("unknown preset"), std::string::npos);
+  // A misspelt key is refused with its path, at any depth.
+  EXPECT_NE(error_of({{"adapt", {{"episodez", 3}}}}).find("unknown key adapt.episodez"),
+            std::string::npos);
+  EXPECT_NE(error_of({{"sac", {{"critic", {{"layerz", 2}}}}}}).find("sac.critic.layerz"),
+            std::string::npos);
+  EXPECT_NE(error_of({{"outdir", "x"}}).find("unknown key outdir"), std::string::npos);
+  // The sections mapped by nlohmann's macros round-trip.
+  const TrainConfig tuned = load_config(json{{"sac", {{"tau", 0.01}, {"critic", {{"heads", 2}}}}},
+                                             {"collect", {{"llm", {{"top_p", 0.5}}}}}});
+  EXPECT_DOUBLE_EQ(tuned.sac.tau, 0.01);
+  EXPECT_EQ(tuned.sac.critic.heads, 2);
+  EXPECT_EQ(tuned.sac.critic.layers, 1);  // the budget preset's
+  EXPECT_DOUBLE_EQ(tuned.llm.top_p, 0.5);
+  EXPECT_EQ(load_config(to_json(tuned)).sac.critic.heads, 2);
 }
 
 // The pipeline end to end on tiny networks and the matched filter (fast): an LLM expert served

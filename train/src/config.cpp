@@ -4,25 +4,36 @@
 
 #include "hetuav/precoding/baselines.hpp"
 
+namespace hetuav {
+// The network's shape (the token width `features` is the model's, not a training choice).
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ActorConfig, d_model, heads, layers, feedforward,
+                                                mlp, actions)
+}  // namespace hetuav
+
 namespace hetuav::train {
 
 using nlohmann::json;
 
+// The sections whose JSON keys are their members' names map through nlohmann's macros (a key
+// the file leaves out keeps the preset's value, which the merge below always supplies).
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(LlmOptions, base_url, model, api_key_env,
+                                                temperature, top_p, max_tokens, timeout_s,
+                                                http_retries, parse_retries, backoff_ms,
+                                                cache_dir, cache_only)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SacConfig, actor, critic, lr_actor, lr_critic,
+                                                lr_alpha, gamma, tau, alpha_init,
+                                                target_entropy_ratio, grad_clip)
+
 namespace {
 
-json actor_json(const ActorConfig& a) {
-  return {{"d_model", a.d_model},         {"heads", a.heads}, {"layers", a.layers},
-          {"feedforward", a.feedforward}, {"mlp", a.mlp},     {"actions", a.actions}};
-}
-ActorConfig actor_from(const json& j) {
-  ActorConfig a;
-  a.d_model = j.at("d_model").get<int>();
-  a.heads = j.at("heads").get<int>();
-  a.layers = j.at("layers").get<int>();
-  a.feedforward = j.at("feedforward").get<int>();
-  a.mlp = j.at("mlp").get<std::vector<int>>();
-  a.actions = j.at("actions").get<int>();
-  return a;
+// Every key of `file` must be one of the preset's (same nesting): a misspelt key is an error,
+// not a silently ignored setting.
+void check_known_keys(const json& file, const json& known, const std::string& at) {
+  for (const auto& [key, value] : file.items()) {
+    const std::string path = at.empty() ? key : at + "." + key;
+    if (!known.contains(key)) throw std::invalid_argument("configuration: unknown key " + path);
+    if (value.is_object() && known[key].is_object()) check_known_keys(value, known[key], path);
+  }
 }
 
 }  // namespace
@@ -39,19 +50,7 @@ json to_json(const TrainConfig& c) {
             {"episodes", c.expert_episodes},
             {"seed_base", c.expert_seed_base},
             {"epsilon", c.expert_epsilon},
-            {"llm",
-             {{"base_url", c.llm.base_url},
-              {"model", c.llm.model},
-              {"api_key_env", c.llm.api_key_env},
-              {"temperature", c.llm.temperature},
-              {"top_p", c.llm.top_p},
-              {"max_tokens", c.llm.max_tokens},
-              {"timeout_s", c.llm.timeout_s},
-              {"http_retries", c.llm.http_retries},
-              {"parse_retries", c.llm.parse_retries},
-              {"backoff_ms", c.llm.backoff_ms},
-              {"cache_dir", c.llm.cache_dir},
-              {"cache_only", c.llm.cache_only}}}}},
+            {"llm", c.llm}}},
           {"distill",
            {{"updates", c.distill_updates}, {"batch", c.distill_batch}, {"cql_beta", c.cql_beta}}},
           {"adapt",
@@ -61,17 +60,7 @@ json to_json(const TrainConfig& c) {
             {"buffer", c.buffer},
             {"seed_base", c.adapt_seed_base},
             {"checkpoint_every", c.checkpoint_every}}},
-          {"sac",
-           {{"actor", actor_json(c.sac.actor)},
-            {"critic", actor_json(c.sac.critic)},
-            {"lr_actor", c.sac.lr_actor},
-            {"lr_critic", c.sac.lr_critic},
-            {"lr_alpha", c.sac.lr_alpha},
-            {"gamma", c.sac.gamma},
-            {"tau", c.sac.tau},
-            {"alpha_init", c.sac.alpha_init},
-            {"target_entropy_ratio", c.sac.target_entropy_ratio},
-            {"grad_clip", c.sac.grad_clip}}},
+          {"sac", c.sac},
           {"export", {{"policy_name", c.policy_name}, {"policy_version", c.policy_version}}}};
 }
 
@@ -99,6 +88,7 @@ TrainConfig load_config(const json& file, const std::string& preset) {
   if (!file.is_object()) throw std::invalid_argument("the configuration must be a JSON object");
   const std::string name = !preset.empty() ? preset : file.value("preset", std::string("budget"));
   json j = preset_json(name);
+  check_known_keys(file, j, "");
   j.merge_patch(file);
   j["preset"] = name;
   TrainConfig c;
@@ -115,19 +105,7 @@ TrainConfig load_config(const json& file, const std::string& preset) {
     c.expert_episodes = co.at("episodes").get<int>();
     c.expert_seed_base = co.at("seed_base").get<std::uint64_t>();
     c.expert_epsilon = co.at("epsilon").get<double>();
-    const json& l = co.at("llm");
-    c.llm.base_url = l.at("base_url").get<std::string>();
-    c.llm.model = l.at("model").get<std::string>();
-    c.llm.api_key_env = l.at("api_key_env").get<std::string>();
-    c.llm.temperature = l.at("temperature").get<double>();
-    c.llm.top_p = l.at("top_p").get<double>();
-    c.llm.max_tokens = l.at("max_tokens").get<int>();
-    c.llm.timeout_s = l.at("timeout_s").get<double>();
-    c.llm.http_retries = l.at("http_retries").get<int>();
-    c.llm.parse_retries = l.at("parse_retries").get<int>();
-    c.llm.backoff_ms = l.at("backoff_ms").get<int>();
-    c.llm.cache_dir = l.at("cache_dir").get<std::string>();
-    c.llm.cache_only = l.at("cache_only").get<bool>();
+    c.llm = co.at("llm").get<LlmOptions>();
     const json& d = j.at("distill");
     c.distill_updates = d.at("updates").get<int>();
     c.distill_batch = d.at("batch").get<int>();
@@ -139,17 +117,7 @@ TrainConfig load_config(const json& file, const std::string& preset) {
     c.buffer = a.at("buffer").get<int>();
     c.adapt_seed_base = a.at("seed_base").get<std::uint64_t>();
     c.checkpoint_every = a.at("checkpoint_every").get<int>();
-    const json& s = j.at("sac");
-    c.sac.actor = actor_from(s.at("actor"));
-    c.sac.critic = actor_from(s.at("critic"));
-    c.sac.lr_actor = s.at("lr_actor").get<double>();
-    c.sac.lr_critic = s.at("lr_critic").get<double>();
-    c.sac.lr_alpha = s.at("lr_alpha").get<double>();
-    c.sac.gamma = s.at("gamma").get<double>();
-    c.sac.tau = s.at("tau").get<double>();
-    c.sac.alpha_init = s.at("alpha_init").get<double>();
-    c.sac.target_entropy_ratio = s.at("target_entropy_ratio").get<double>();
-    c.sac.grad_clip = s.at("grad_clip").get<double>();
+    c.sac = j.at("sac").get<SacConfig>();
     const json& e = j.at("export");
     c.policy_name = e.at("policy_name").get<std::string>();
     c.policy_version = e.at("policy_version").get<std::string>();
