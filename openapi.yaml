@@ -529,6 +529,16 @@ components:
         eves: {type: array, items: {$ref: '#/components/schemas/Node'}, maxItems: 256}
         mode: {type: string, enum: [greedy, sample], default: greedy}
         seed: {type: integer, minimum: 0, default: 0}
+        mask:
+          type: boolean
+          default: true
+          description: >-
+            Safe actions: each UAV, in index order, picks (greedy or sampled) among its
+            admissible moves only: none whose target leaves [0, area_m]^2 before clipping and
+            none that ends within d_c (5 m) of another UAV, the UAVs decided before it at their
+            next positions and the others where they are. A swarm that starts inside the area
+            and d_c apart then ends every slot that way. false: the actor's choice among all
+            actions (its target clipped to the area).
     PlanResponse:
       type: object
       required: [policy, policy_sha256, actions, inference_ms]
@@ -541,7 +551,8 @@ components:
           type: array
           items:
             type: object
-            required: [uav, action, speed_mps, direction, next_position_m, probabilities]
+            required: [uav, action, speed_mps, direction, next_position_m, probabilities,
+                       masked_actions]
             additionalProperties: false
             properties:
               uav: {type: integer, minimum: 0}
@@ -549,6 +560,13 @@ components:
               speed_mps: {type: number, minimum: 0}
               direction: {type: string, enum: ['+y', '-y', '-x', '+x', still]}
               next_position_m: {$ref: '#/components/schemas/Position'}
+              masked_actions:
+                type: integer
+                minimum: 0
+                description: >-
+                  How many movements the safe-action rule excluded for this UAV (0 with mask
+                  false). When it excluded all of them (the swarm started closer than d_c), the
+                  UAV takes the in-area movement farthest from the nearest other UAV.
               probabilities:
                 type: array
                 items: {type: number, minimum: 0, maximum: 1}

@@ -23,6 +23,7 @@ add_library(hetuav_core
   src/policy/actions.cpp
   src/policy/observation.cpp
   src/policy/actor.cpp
+  src/policy/safe_actions.cpp
   # planning/: the episode environment and the planners
   src/planning/environment.cpp
   src/planning/simple_policies.cpp

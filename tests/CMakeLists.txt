@@ -20,6 +20,13 @@ add_test(NAME sim.sca_s2dc_method
     --precoder s2dc --max-iterations 5 --slots 3 --out ${CMAKE_CURRENT_BINARY_DIR}/sim-sca)
 set_tests_properties(sim.sca_s2dc_method PROPERTIES
   PASS_REGULAR_EXPRESSION "sca seed 30: secrecy [0-9.]+ b/s/Hz")
+# Masked shipped policies never leave the area or collide: hetuav-sim exits 3 on any such event
+# (a whole matched-filter episode each).
+add_test(NAME sim.masked_policies_are_safe
+  COMMAND hetuav-sim --local --policies ${HETUAV_POLICIES_DIR} --scenario paper-4uav --seeds 41,42
+    --methods policy:paper-4uav,policy:paper-4uav-scratch --precoder mrt
+    --out ${CMAKE_CURRENT_BINARY_DIR}/sim-masked)
+set_tests_properties(sim.masked_policies_are_safe PROPERTIES FAIL_REGULAR_EXPRESSION "SAFETY FAILURE")
 add_test(NAME cli.unknown_scenario_fails COMMAND hetuav episode --scenario no-such-scenario)
 set_tests_properties(cli.unknown_scenario_fails PROPERTIES WILL_FAIL TRUE)
 if(TARGET hetuav-bench)

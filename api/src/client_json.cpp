@@ -142,6 +142,7 @@ json plan_request_json(const PlanRequest& req) {
   for (const auto& e : st.eves) j["eves"].push_back({{"position_m", xy(e, 0.0)}});
   j["mode"] = req.sample ? "sample" : "greedy";
   j["seed"] = req.seed;
+  j["mask"] = req.mask;
   return j;
 }
 
@@ -159,6 +160,7 @@ PlanReply parse_plan_response(const json& body) {
     pa.action = static_cast<int>(a.integer("action", 0, 1 << 30));
     pa.speed_mps = a.number("speed_mps");
     pa.direction = a.string("direction");
+    pa.masked_actions = static_cast<int>(a.integer("masked_actions", 0, 1 << 30));
     for (const auto& x : read_array(a.required("next_position_m"), a.at("next_position_m"), 3, 3))
       pa.next_position_m.push_back(read_number(x, a.at("next_position_m")));
     for (const auto& x : read_array(a.required("probabilities"), a.at("probabilities")))

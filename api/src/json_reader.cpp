@@ -213,4 +213,13 @@ std::optional<std::string> ObjectReader::opt_string(std::string_view key) const 
   return string(key);
 }
 
+std::optional<bool> ObjectReader::opt_boolean(std::string_view key) const {
+  if (!has(key)) return std::nullopt;
+  const json& v = required(key);
+  if (!v.is_boolean())
+    throw ApiError(ErrorCode::kInvalidType, at(key),
+                   at(key) + " must be a boolean, got " + type_name(v));
+  return v.get<bool>();
+}
+
 }  // namespace hetuav::api

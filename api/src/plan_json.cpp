@@ -7,6 +7,7 @@
 #include "hetuav/api/json_reader.hpp"
 #include "hetuav/model/random.hpp"
 #include "hetuav/policy/actions.hpp"
+#include "hetuav/policy/safe_actions.hpp"
 #include "hetuav/precoding/codebook.hpp"
 #include "hetuav/runtime/worker_pool.hpp"
 
@@ -56,7 +57,7 @@ json policies_json(const PolicyRegistry& registry) {
 
 PlanRequest parse_plan_request(const json& j, const RequestLimits& L) {
   ObjectReader r(j, "");
-  r.allow_only({"policy", "area_m", "uavs", "gts", "eves", "mode", "seed"});
+  r.allow_only({"policy", "area_m", "uavs", "gts", "eves", "mode", "seed", "mask"});
   PlanRequest req;
   req.policy = r.string("policy");
   req.state.area_m = r.number("area_m", {0.0, L.max_coordinate_m, true, false});
@@ -80,8 +81,39 @@ PlanRequest parse_plan_request(const json& j, const RequestLimits& L) {
                    "mode must be 'greedy' or 'sample', got '" + mode + "'");
   req.sample = mode == "sample";
   req.seed = static_cast<std::uint64_t>(r.opt_integer("seed", 0, (1LL << 53)).value_or(0));
+  req.mask = r.opt_boolean("mask").value_or(true);
   return req;
 }
+
+namespace {
+
+// The action of one UAV: the most probable (greedy) or a seeded draw, among the actions whose
+// movement `allowed` admits (all when null; a coupled policy's head holds per_move actions per
+// movement).
+int choose_action(const VecF& probs, const char* allowed, int per_move, bool sample, Rng rng) {
+  auto ok = [&](int i) { return !allowed || allowed[i / per_move]; };
+  int a = -1;
+  if (sample) {
+    // Unmasked, the draw is against the distribution as the actor gave it (total 1).
+    double total = allowed ? 0.0 : 1.0;
+    for (int i = 0; allowed && i < probs.size(); ++i)
+      if (ok(i)) total += probs[i];
+    const double u = rng.uniform() * total;
+    double acc = 0.0;
+    for (int i = 0; i < probs.size(); ++i) {
+      if (!ok(i)) continue;
+      a = i;  // the last admissible one when rounding leaves u at the total
+      acc += probs[i];
+      if (u < acc) break;
+    }
+    return a;
+  }
+  for (int i = 0; i < probs.size(); ++i)
+    if (ok(i) && (a < 0 || probs[i] > probs[a])) a = i;
+  return a;
+}
+
+}  // namespace
 
 json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* pool) {
   const Policy* p = registry.find(req.policy);
@@ -107,39 +139,40 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* po
   swarm_probabilities(req.state, actors, swarm_probs, pool);
   // Coupled policies: action a = movement * codebook + entry.
   const int per_move = std::max(p->codebook, 1);
+  const SafeActions safe(req.state.area_m, req.collision_m, p->speed_levels_mps);
+  // UAVs decide in index order: the decided ones at their next positions (the safe-action rule).
+  std::vector<Vec2> next = req.state.uav_positions;
+  std::vector<char> mask;
   json actions = json::array();
   for (int k = 0; k < K; ++k) {
     const VecF& probs = swarm_probs[static_cast<std::size_t>(k)];
-    int a = 0;
-    if (req.sample) {
-      Rng rng = Rng::keyed({req.seed, static_cast<std::uint64_t>(k)});
-      double u = rng.uniform(), acc = 0.0;
-      a = static_cast<int>(probs.size()) - 1;
-      for (int i = 0; i < probs.size(); ++i) {
-        acc += probs[i];
-        if (u < acc) {
-          a = i;
-          break;
-        }
-      }
-    } else {
-      probs.maxCoeff(&a);
+    int masked = 0;
+    const char* allowed = nullptr;
+    if (req.mask) {
+      const int n = safe.admissible(next, static_cast<std::size_t>(k), mask);
+      masked = safe.moves() - n;
+      if (n == 0)
+        mask[static_cast<std::size_t>(safe.fallback(next, static_cast<std::size_t>(k)))] = 1;
+      allowed = mask.data();
     }
+    const int a = choose_action(probs, allowed, per_move, req.sample,
+                                Rng::keyed({req.seed, static_cast<std::uint64_t>(k)}));
     const int move = a / per_move;
-    const int level = move / kDirections;
-    const auto dir = static_cast<Direction>(move % kDirections);
-    const double speed =
-        dir == Direction::kStill ? 0.0 : p->speed_levels_mps[static_cast<std::size_t>(level)];
-    const Vec2 pos = req.state.uav_positions[static_cast<std::size_t>(k)];
-    const Vec2 t = pos + speed * direction_vector(dir);
+    const Vec2 t = safe.target(next[static_cast<std::size_t>(k)], move);
     const double D = req.state.area_m;
+    next[static_cast<std::size_t>(k)] = {std::clamp(t.x(), 0.0, D), std::clamp(t.y(), 0.0, D)};
+    const auto dir = static_cast<Direction>(move % kDirections);
     json ja;
     ja["uav"] = k;
     ja["action"] = move;
-    ja["speed_mps"] = speed;
+    ja["speed_mps"] = dir == Direction::kStill
+                          ? 0.0
+                          : p->speed_levels_mps[static_cast<std::size_t>(move / kDirections)];
     ja["direction"] = std::string(direction_name(dir));
-    ja["next_position_m"] = {std::clamp(t.x(), 0.0, D), std::clamp(t.y(), 0.0, D), req.altitude_m};
+    ja["next_position_m"] = {next[static_cast<std::size_t>(k)].x(),
+                             next[static_cast<std::size_t>(k)].y(), req.altitude_m};
     ja["probabilities"] = std::vector<float>(probs.data(), probs.data() + probs.size());
+    ja["masked_actions"] = masked;
     if (p->codebook)
       ja["precoding"] = {{"codebook_entry", a % per_move},
                          {"name", codebook_entry_name(a % per_move)}};

@@ -139,7 +139,8 @@ json run_summary_json(const RunSummary& s) {
           {"wall_s", s.wall_s},
           {"mean_precode_ms", s.mean_precode_ms},
           {"mean_plan_ms", s.mean_plan_ms},
-          {"retries", s.retries}};
+          {"retries", s.retries},
+          {"safety_failures", s.safety_failures}};
 }
 
 RunSummary run_summary_from_json(const json& j) {
@@ -157,6 +158,7 @@ RunSummary run_summary_from_json(const json& j) {
   s.mean_precode_ms = j.at("mean_precode_ms").get<double>();
   s.mean_plan_ms = j.at("mean_plan_ms").get<double>();
   s.retries = j.at("retries").get<int>();
+  s.safety_failures = j.value("safety_failures", 0);
   return s;
 }
 
@@ -304,6 +306,8 @@ RunSummary run_episode(SimContext& c, const std::string& method, std::uint64_t s
   pr.policy = policy_of(method, o.policy);
   pr.state = swarm_state(c.sc, env.state().uav_positions);
   pr.altitude_m = c.sc.params.altitude_m;
+  pr.mask = o.mask;
+  pr.collision_m = c.sc.params.collision_m;
   while (!env.done()) {
     const int slot = env.state().slot;
     double plan_ms = 0.0;
@@ -332,6 +336,8 @@ RunSummary run_episode(SimContext& c, const std::string& method, std::uint64_t s
   s.mean_precode_ms = precode_ms_total / s.slots;
   s.mean_plan_ms = plan_ms_total / s.slots;
   s.retries = static_cast<int>((c.client ? c.client->stats().retries : 0) - retries0);
+  if (o.mask && !policy_of(method, o.policy).empty())
+    s.safety_failures = s.collisions + s.out_of_area;
   return s;
 }
 
@@ -374,6 +380,9 @@ std::vector<RunSummary> run_sim(const SimOptions& o, std::ostream& log) {
                     s.cumulative_secrecy_bps_hz, s.energy_j, s.reward, s.collisions, s.out_of_area,
                     s.wall_s);
       log << line;
+      if (s.safety_failures > 0)
+        log << "SAFETY FAILURE: " << method << " seed " << seed << ": " << s.safety_failures
+            << " out-of-area or collision events of a masked policy\n";
     }
   }
   write_summary(c, runs, log);

@@ -30,13 +30,21 @@ int main(int argc, char** argv) {
   auto* loc = app.add_flag("--local", local, "Run the same loop in-process");
   server->excludes(loc);
   app.add_flag("!--no-progress", o.progress, "No progress line");
+  app.add_flag("!--no-mask", o.mask,
+               "Policies choose among all actions, not only the safe ones (see /v1/plan mask)");
   CLI11_PARSE(app, argc, argv);
   if (!local && o.server.empty()) {
     std::cerr << "hetuav-sim: give --server URL or --local\n";
     return 2;
   }
   try {
-    hetuav::client::run_sim(o, std::cout);
+    const auto runs = hetuav::client::run_sim(o, std::cout);
+    for (const auto& r : runs)
+      if (r.safety_failures > 0) {
+        std::cerr << "hetuav-sim: a masked policy left the area or collided (SAFETY FAILURE "
+                     "above)\n";
+        return 3;
+      }
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "hetuav-sim: " << e.what() << "\n";

@@ -189,7 +189,7 @@ class ServiceTest(unittest.TestCase):
         self.problem(self.srv.post("/v1/evaluate", SMALL), 400, "missing_field", "/precoders")
 
     def test_plan_greedy_and_sample(self):
-        j = self.srv.post("/v1/plan", plan_request()).json()
+        j = self.srv.post("/v1/plan", plan_request(mask=False)).json()
         self.assertEqual(j["policy"], "testpol")
         self.assertEqual(len(j["actions"]), 4)
         for a in j["actions"]:
@@ -197,6 +197,15 @@ class ServiceTest(unittest.TestCase):
             self.assertEqual(len(probs), 25)
             self.assertAlmostEqual(sum(probs), 1.0, delta=1e-5)
             self.assertEqual(a["action"], max(range(25), key=lambda i: probs[i]))
+            self.assertEqual(a["masked_actions"], 0)
+        # Safe actions by default: a UAV at the border has its outward moves masked.
+        edge = plan_request()
+        edge["uavs"][0]["position_m"] = [0, 200, 100]
+        masked = self.srv.post("/v1/plan", edge).json()["actions"][0]
+        self.assertGreater(masked["masked_actions"], 0)
+        self.assertGreaterEqual(masked["next_position_m"][0], 0)
+        self.problem(self.srv.post("/v1/plan", plan_request(mask="yes")), 400, "invalid_type", "/mask")
+        self.problem(self.srv.post("/v1/plan", plan_request(mask=None)), 400, "invalid_type", "/mask")
         s1 = self.srv.post("/v1/plan", plan_request(mode="sample", seed=9)).json()
         s2 = self.srv.post("/v1/plan", plan_request(mode="sample", seed=9)).json()
         self.assertEqual([a["action"] for a in s1["actions"]], [a["action"] for a in s2["actions"]])

@@ -15,6 +15,7 @@ add_executable(unit_tests
   test_expert.cpp
   test_sca.cpp
   test_worker_pool.cpp
+  test_safe_actions.cpp
 )
 target_link_libraries(unit_tests PRIVATE hetuav_cli hetuav::api hetuav::core hetuav_testing
   hetuav_process GTest::gtest_main hetuav_warnings)

@@ -191,8 +191,10 @@ TEST(PolicyFile, RefusesACodebookTheServiceDoesNotHave) {
       << head;
 }
 
+// Unmasked: these tests pin the actor's own choice (the safe-action rule has its own tests).
 json plan_request(const std::string& mode, int seed) {
-  json j = {{"policy", "testpol"}, {"area_m", 400}, {"mode", mode}, {"seed", seed}};
+  json j = {
+      {"policy", "testpol"}, {"area_m", 400}, {"mode", mode}, {"seed", seed}, {"mask", false}};
   const double xs[4][2] = {{175, 175}, {225, 225}, {175, 225}, {225, 175}};
   for (auto& x : xs)
     j["uavs"].push_back({{"position_m", {x[0], x[1], 100}}, {"coverage_m", 50}, {"capacity", 5}});

@@ -101,7 +101,9 @@ std::vector<int> HeuristicExpert::act(const std::vector<Vec2>& positions) const 
     double best = std::numeric_limits<double>::infinity();
     int best_a = out[k];
     for (int a = 0; a < space_.size(); ++a) {
-      const Vec2 p = clip_to_area(P, move_target(P, positions[k], space_.decode(a)));
+      // The safe-action rule (policy/safe_actions.hpp): no move whose target leaves the area.
+      const Vec2 p = move_target(P, positions[k], space_.decode(a));
+      if (clip_to_area(P, p) != p) continue;
       bool collides = false;
       for (std::size_t j = 0; j < K; ++j)
         if (j != k && (p - next[j]).norm() < P.collision_m) collides = true;

@@ -34,6 +34,7 @@ struct PlannedAction {
   std::vector<double> next_position_m;
   std::vector<double> probabilities;
   int codebook_entry = -1;  ///< a coupled policy's precoding choice (precoding.codebook_entry)
+  int masked_actions = 0;   ///< movements the safe-action rule excluded
 };
 struct PlanReply {
   std::string policy, policy_sha256;

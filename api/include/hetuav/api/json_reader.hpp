@@ -58,6 +58,7 @@ class ObjectReader {
   std::optional<long long> opt_integer(std::string_view key, long long lo, long long hi) const;
   std::string string(std::string_view key) const;
   std::optional<std::string> opt_string(std::string_view key) const;
+  std::optional<bool> opt_boolean(std::string_view key) const;
 
  private:
   const json& j_;

@@ -20,6 +20,10 @@ struct PlanRequest {
   double altitude_m = 100.0;  ///< the UAVs' z (echoed in next_position_m)
   bool sample = false;        ///< mode: greedy (false) or seeded sampling
   std::uint64_t seed = 0;
+  /// Safe actions (policy/safe_actions.hpp): each UAV picks among its admissible moves only.
+  bool mask = true;
+  /// d_c of the safe-action rule (the model's; not part of the request).
+  double collision_m = ModelParams{}.collision_m;
 };
 
 /// Parses and validates a /v1/plan request (ApiError with the JSON pointer on failure).

@@ -30,7 +30,10 @@ struct SimOptions {
   std::optional<double> deadline_ms;  ///< per precode
   int max_iterations = 30;            ///< precoder iteration budget (MethodOptions)
   bool progress = true;               ///< a progress line on a terminal (never when not a TTY)
-  void validate() const;              ///< throws std::invalid_argument naming the field
+  /// Policies choose among safe actions (/v1/plan's mask). Then any out-of-area or collision
+  /// event of a policy run is a safety failure.
+  bool mask = true;
+  void validate() const;  ///< throws std::invalid_argument naming the field
 };
 
 struct RunSummary {
@@ -42,6 +45,8 @@ struct RunSummary {
   int collisions = 0, out_of_area = 0;
   double wall_s = 0.0, mean_precode_ms = 0.0, mean_plan_ms = 0.0;
   int retries = 0;
+  /// Out-of-area and collision events of a masked policy (the safe-action rule excludes them).
+  int safety_failures = 0;
 };
 
 /// Copies an episode's totals (and N_T) into a summary.
