@@ -78,6 +78,13 @@ target_compile_definitions(client_tests PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_S
   HETUAV_TEST_POLICY_DIR="${PROJECT_BINARY_DIR}/test-policies")
 gtest_discover_tests(client_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_policy)
 
+# The Python package against the live server and a stand-in (PYTHONPATH: the built package).
+add_test(NAME python.client COMMAND /usr/bin/python3 -m unittest -v test_client
+  WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+set_tests_properties(python.client PROPERTIES
+  ENVIRONMENT "${HETUAV_SERVICE_ENV};PYTHONPATH=${PROJECT_BINARY_DIR}/python"
+  FIXTURES_REQUIRED test_policy TIMEOUT 300)
+
 # The server's parts on their own (metrics, admission, media types, routes; server/src).
 add_executable(server_tests server/test_server_parts.cpp)
 target_include_directories(server_tests PRIVATE ${PROJECT_SOURCE_DIR}/server/src)

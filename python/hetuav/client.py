@@ -1,0 +1,187 @@
+"""The HTTP client of hetuav-server (standard library only)."""
+import http.client
+import itertools
+import json
+import os
+import random
+import threading
+import time
+import urllib.parse
+
+
+class ApiError(Exception):
+    """A problem answer of the service (RFC 9457): status, stable code, JSON pointer of the field
+    at fault (or None), detail, and the request id that the server's access log shows."""
+
+    def __init__(self, status, code, detail, pointer=None, request_id=None, body=None):
+        self.status = status
+        self.code = code
+        self.detail = detail
+        self.pointer = pointer
+        self.request_id = request_id
+        self.body = body
+        where = f" at {pointer}" if pointer else ""
+        super().__init__(f"{status} {code}{where}: {detail} (request id {request_id})")
+
+
+class TransportError(Exception):
+    """No answer: the connection failed, or the server did not answer within the timeout,
+    after every retry the budget allowed."""
+
+
+class Client:
+    """hetuav-server's routes as methods; requests and responses as dicts matching openapi.yaml.
+
+    base_url: e.g. "http://127.0.0.1:8080". timeout: seconds per attempt (a S2DC solve with the
+    default deadline takes up to 10 s). retries: further attempts after a 503 (honouring its
+    Retry-After, capped at max_retry_after_s) or a connection error (jittered exponential
+    backoff), all within retry_budget_s. request_id_prefix: each request carries X-Request-Id
+    "<prefix>-<pid>-<n>". One Client may be shared by threads (a connection per thread, kept
+    alive)."""
+
+    def __init__(self, base_url="http://127.0.0.1:8080", timeout=30.0, retries=3,
+                 retry_budget_s=60.0, max_retry_after_s=30.0, backoff_s=0.05,
+                 request_id_prefix="py"):
+        url = urllib.parse.urlsplit(base_url)
+        if url.scheme != "http" or not url.hostname:
+            raise ValueError(f"base_url must be http://host[:port], got {base_url!r}")
+        for name, value in (("timeout", timeout), ("retry_budget_s", retry_budget_s),
+                            ("max_retry_after_s", max_retry_after_s), ("backoff_s", backoff_s)):
+            if not (isinstance(value, (int, float)) and value >= 0):
+                raise ValueError(f"{name} must be a number >= 0, got {value!r}")
+        if not (isinstance(retries, int) and retries >= 0):
+            raise ValueError(f"retries must be an integer >= 0, got {retries!r}")
+        self.base_url = base_url.rstrip("/")
+        self._host, self._port = url.hostname, url.port or 80
+        self._prefix = url.path.rstrip("/")
+        self.timeout = timeout
+        self.retries = retries
+        self.retry_budget_s = retry_budget_s
+        self.max_retry_after_s = max_retry_after_s
+        self.backoff_s = backoff_s
+        self._ids = itertools.count(1)
+        self._id_base = f"{request_id_prefix}-{os.getpid()}-"
+        self._local = threading.local()
+        self.stats = {"requests": 0, "retries": 0, "saturated": 0, "connection_errors": 0}
+
+    # ---- routes --------------------------------------------------------------------------
+    def precode(self, request):
+        """POST /v1/precode: precoders, rates and the solver's report for one slot."""
+        return self._json("POST", "/v1/precode", request)
+
+    def evaluate(self, request):
+        """POST /v1/evaluate: rates and F of the caller's precoders."""
+        return self._json("POST", "/v1/evaluate", request)
+
+    def plan(self, request):
+        """POST /v1/plan: every UAV's next action from a policy."""
+        return self._json("POST", "/v1/plan", request)
+
+    def policies(self):
+        """GET /v1/policies: the list of the policies being served (their manifests)."""
+        return self._json("GET", "/v1/policies")["policies"]
+
+    def scenarios(self):
+        """GET /v1/scenarios: name and entity counts of every scenario."""
+        return self._json("GET", "/v1/scenarios")["scenarios"]
+
+    def scenario(self, name):
+        """GET /v1/scenarios/{name}: the whole scenario (params, uavs, gts, eves)."""
+        if not isinstance(name, str) or not name or "/" in name:
+            raise ValueError(f"name must be a scenario name, got {name!r}")
+        return self._json("GET", "/v1/scenarios/" + urllib.parse.quote(name, safe=""))
+
+    def livez(self):
+        """True when the process answers (GET /livez)."""
+        self._json("GET", "/livez")
+        return True
+
+    def readyz(self):
+        """True when the server takes traffic, False while it drains (503, not retried)."""
+        try:
+            self._call("GET", "/readyz", None, retry=False)
+            return True
+        except ApiError as e:
+            if e.status == 503:
+                return False
+            raise
+
+    def metrics(self):
+        """GET /metrics: the Prometheus exposition text."""
+        return self._call("GET", "/metrics", None)[1].decode("utf-8")
+
+    # ---- transport -------------------------------------------------------------------------
+    def _json(self, method, path, body=None):
+        if body is not None and not isinstance(body, dict):
+            raise ValueError(f"the request must be a dict, got {type(body).__name__}")
+        return json.loads(self._call(method, path, body)[1])
+
+    def _connection(self):
+        conn = getattr(self._local, "conn", None)
+        if conn is None:
+            conn = http.client.HTTPConnection(self._host, self._port, timeout=self.timeout)
+            self._local.conn = conn
+        return conn
+
+    def _drop_connection(self):
+        conn = getattr(self._local, "conn", None)
+        if conn is not None:
+            conn.close()
+        self._local.conn = None
+
+    def _call(self, method, path, body, retry=True):
+        """(status, body bytes) of a 2xx answer; raises ApiError or TransportError."""
+        payload = None if body is None else json.dumps(body).encode("utf-8")
+        rid = self._id_base + str(next(self._ids))
+        headers = {"X-Request-Id": rid}
+        if payload is not None:
+            headers["Content-Type"] = "application/json"
+        start = time.monotonic()
+        for attempt in range(self.retries + 1 if retry else 1):
+            self.stats["requests"] += 1
+            wait = None
+            try:
+                conn = self._connection()
+                conn.request(method, self._prefix + path, body=payload, headers=headers)
+                resp = conn.getresponse()
+                data = resp.read()
+                if resp.getheader("Connection", "").lower() == "close":
+                    self._drop_connection()
+            except (OSError, http.client.HTTPException) as e:
+                self._drop_connection()
+                self.stats["connection_errors"] += 1
+                error = TransportError(f"{method} {self.base_url}{path}: {e} (request id {rid})")
+                wait = self.backoff_s * 2 ** attempt * random.random()
+            else:
+                if 200 <= resp.status < 300:
+                    return resp.status, data
+                error = self._problem(resp.status, data, rid)
+                if resp.status == 503:
+                    self.stats["saturated"] += 1
+                    after = _retry_after(resp.getheader("Retry-After"))
+                    if after is not None and after <= self.max_retry_after_s:
+                        wait = after + random.uniform(0.0, 0.1 * max(after, 0.05))
+            if wait is None or not retry or attempt == self.retries:
+                raise error
+            if time.monotonic() - start + wait > self.retry_budget_s:
+                raise error
+            self.stats["retries"] += 1
+            time.sleep(wait)
+        raise AssertionError("unreachable")
+
+    @staticmethod
+    def _problem(status, data, rid):
+        try:
+            p = json.loads(data)
+        except ValueError:
+            return ApiError(status, "http_error", data[:200].decode("utf-8", "replace"),
+                            request_id=rid)
+        return ApiError(status, p.get("code", "http_error"), p.get("detail", ""),
+                        pointer=p.get("pointer"), request_id=rid, body=p)
+
+
+def _retry_after(value):
+    """Seconds of a Retry-After header (delta-seconds form), or None."""
+    if value is None or not value.strip().isdigit():
+        return None
+    return float(value.strip())
