@@ -15,3 +15,25 @@ endforeach()
 add_custom_target(hetuav_python ALL DEPENDS ${_py_built})
 install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/hetuav DESTINATION ${HETUAV_PYTHON_INSTALL_DIR}
   FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)
+
+# hetuav._core: core in-process (pybind11 and the headers of Debian's /usr/bin/python3, pinned:
+# not whatever python3 comes first on PATH). Built when pybind11 is found (scripts/setup
+# installs pybind11-dev and python3-dev).
+# Off in the sanitizer presets: an instrumented module cannot load into Debian's interpreter.
+option(HETUAV_BUILD_PYTHON_BINDINGS "Build hetuav._core when pybind11 is found" ON)
+set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The interpreter the bindings are for")
+if(HETUAV_BUILD_PYTHON_BINDINGS)
+  find_package(Python 3 COMPONENTS Interpreter Development.Module QUIET)
+  find_package(pybind11 CONFIG QUIET)
+endif()
+if(HETUAV_BUILD_PYTHON_BINDINGS AND Python_FOUND AND pybind11_FOUND)
+  message(STATUS "hetuav: Python bindings for ${Python_EXECUTABLE} (${Python_VERSION})")
+  pybind11_add_module(hetuav_core_py MODULE NO_EXTRAS src/bindings.cpp)
+  set_target_properties(hetuav_core_py PROPERTIES OUTPUT_NAME _core
+    LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/python/hetuav)
+  target_link_libraries(hetuav_core_py PRIVATE hetuav::api hetuav_warnings)
+  target_compile_definitions(hetuav_core_py PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_SCENARIOS_DIR}")
+  install(TARGETS hetuav_core_py LIBRARY DESTINATION ${HETUAV_PYTHON_INSTALL_DIR}/hetuav)
+else()
+  message(STATUS "hetuav: Python bindings skipped (apt install pybind11-dev python3-dev)")
+endif()

@@ -84,6 +84,14 @@ add_test(NAME python.client COMMAND /usr/bin/python3 -m unittest -v test_client
 set_tests_properties(python.client PROPERTIES
   ENVIRONMENT "${HETUAV_SERVICE_ENV};PYTHONPATH=${PROJECT_BINARY_DIR}/python"
   FIXTURES_REQUIRED test_policy TIMEOUT 300)
+# The bindings (hetuav._core) and parallel_env against the CLI and the harness.
+if(TARGET hetuav_core_py)
+  add_test(NAME python.bindings COMMAND /usr/bin/python3 -m unittest -v test_bindings
+    WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python.bindings PROPERTIES
+    ENVIRONMENT "${HETUAV_SERVICE_ENV};PYTHONPATH=${PROJECT_BINARY_DIR}/python;HETUAV_CLI_BIN=$<TARGET_FILE:hetuav>;HETUAV_SIM_BIN=$<TARGET_FILE:hetuav-sim>"
+    FIXTURES_REQUIRED test_policy TIMEOUT 300)
+endif()
 
 # The server's parts on their own (metrics, admission, media types, routes; server/src).
 add_executable(server_tests server/test_server_parts.cpp)

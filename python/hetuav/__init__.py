@@ -7,8 +7,15 @@
     import hetuav
     c = hetuav.Client("http://127.0.0.1:8080")
     answer = c.precode({"uavs": [...], "gts": [...], "eves": [...]})
+
+- In-process (the _core extension, pybind11): ``hetuav.precode``, ``evaluate``, ``plan`` and
+  ``scenario`` take and return the same dicts without a server; ``hetuav.parallel_env`` is the
+  episode environment with PettingZoo's ParallelEnv API (hetuav/env.py).
 """
 from .client import ApiError, Client, TransportError
+from .core import evaluate, plan, precode, scenario, tune_process
+from .env import parallel_env
 
-__all__ = ["ApiError", "Client", "TransportError"]
+__all__ = ["ApiError", "Client", "TransportError", "evaluate", "parallel_env", "plan", "precode",
+           "scenario", "tune_process"]
 __version__ = "0.1.0"

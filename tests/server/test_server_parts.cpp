@@ -5,7 +5,6 @@
 
 #include <chrono>
 #include <future>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -66,15 +65,20 @@ TEST(Metrics, RenderCountsByRouteCodeMethodAndReason) {
   // Every sample's metric has its HELP and TYPE lines (exposition format 0.0.4).
   std::istringstream in(text);
   std::string line;
-  const std::regex sample_line(R"(^(hetuav_[a-z_]+?)(_bucket|_sum|_count)?(\{.*\})? \S+$)");
   while (std::getline(in, line)) {
     if (line.rfind("#", 0) == 0) continue;
-    std::smatch m2;
-    ASSERT_TRUE(std::regex_match(line, m2, sample_line)) << line;
-    const std::string base = m2[1].str();
-    const bool typed = text.find("# TYPE " + base + " ") != std::string::npos ||
-                       text.find("# TYPE " + base + m2[2].str() + " ") != std::string::npos;
-    EXPECT_TRUE(typed) << line;
+    const std::string name = line.substr(0, line.find_first_of("{ "));
+    ASSERT_EQ(name.rfind("hetuav_", 0), 0u) << line;
+    std::string base = name;
+    for (const char* suffix : {"_bucket", "_sum", "_count"}) {
+      const std::string s = suffix;
+      if (base.size() > s.size() && base.compare(base.size() - s.size(), s.size(), s) == 0 &&
+          text.find("# TYPE " + base.substr(0, base.size() - s.size()) + " histogram") !=
+              std::string::npos)
+        base.resize(base.size() - s.size());
+    }
+    EXPECT_NE(text.find("# TYPE " + base + " "), std::string::npos) << line;
+    EXPECT_NE(text.find("# HELP " + base + " "), std::string::npos) << line;
   }
 }
 

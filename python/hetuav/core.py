@@ -1,0 +1,55 @@
+"""hetuav's core in-process (the _core extension): the routes' JSON without a server.
+
+Each function takes a request dict as the HTTP route does and returns its answer dict, equal to
+the service's (the same api mapping and precoders). Bad requests raise ValueError with the
+error code and the JSON pointer of the field at fault."""
+import json
+
+try:
+    from . import _core
+except ImportError as e:  # the package was built without the bindings
+    _core = None
+    _why = e
+
+
+def _ext():
+    if _core is None:
+        raise ImportError("hetuav was built without its bindings (apt install pybind11-dev "
+                          f"python3-dev, then rebuild): {_why}")
+    return _core
+
+
+def _request(request, name="request"):
+    if not isinstance(request, dict):
+        raise ValueError(f"{name} must be a dict, got {type(request).__name__}")
+    return json.dumps(request)
+
+
+def precode(request):
+    """/v1/precode in-process: S2DC (or mrt, zf, direct: options.method) for one slot."""
+    return json.loads(_ext().precode(_request(request)))
+
+
+def evaluate(request):
+    """/v1/evaluate in-process: rates and F of the caller's precoders."""
+    return json.loads(_ext().evaluate(_request(request)))
+
+
+def plan(request, policies_dir):
+    """/v1/plan in-process over the policies of a directory (loaded once per process)."""
+    if not isinstance(policies_dir, str):
+        raise ValueError(f"policies_dir must be a path string, got {type(policies_dir).__name__}")
+    return json.loads(_ext().plan(_request(request), policies_dir))
+
+
+def scenario(name, scenarios_dir=""):
+    """A built-in scenario by name (or a scenario JSON file) as a dict."""
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"name must be a scenario name or file, got {name!r}")
+    return json.loads(_ext().scenario(name, scenarios_dir))
+
+
+def tune_process():
+    """Process-wide settings the Ipopt-based precoders want (glibc keeps freed memory; one BLAS
+    thread unless OPENBLAS_NUM_THREADS says otherwise). Importing hetuav never does this."""
+    _ext().tune_process()
