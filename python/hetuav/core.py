@@ -53,3 +53,14 @@ def tune_process():
     """Process-wide settings the Ipopt-based precoders want (glibc keeps freed memory; one BLAS
     thread unless OPENBLAS_NUM_THREADS says otherwise). Importing hetuav never does this."""
     _ext().tune_process()
+
+
+def heuristic_expert(scenario, scenarios_dir=""):
+    """The heuristic expert of a scenario: .act(positions) -> each UAV's action index (positions:
+    one [x, y] per UAV, e.g. parallel_env.state())."""
+    return _ext().HeuristicExpert(scenario, scenarios_dir)
+
+
+def sca_planner(scenario, scenarios_dir=""):
+    """The SCA trajectory planner of a scenario: .act(positions) -> each UAV's action index."""
+    return _ext().ScaPlanner(scenario, scenarios_dir)

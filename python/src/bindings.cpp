@@ -20,6 +20,8 @@
 #include "hetuav/api/precode_json.hpp"
 #include "hetuav/api/scenario_json.hpp"
 #include "hetuav/planning/environment.hpp"
+#include "hetuav/planning/expert.hpp"
+#include "hetuav/planning/sca_planner.hpp"
 #include "hetuav/policy/observation.hpp"
 #include "hetuav/policy/safe_actions.hpp"
 #include "hetuav/precoding/baselines.hpp"
@@ -227,6 +229,31 @@ class Env {
   std::unique_ptr<hetuav::Environment> env_;
 };
 
+// A planner over a scenario (the heuristic expert or the SCA planner): the swarm's next actions
+// from the UAVs' positions.
+template <class P>
+class Planner {
+ public:
+  Planner(const std::string& scenario, const std::string& scenarios_dir)
+      : sc_(load_scenario(scenario, scenarios_dir)), planner_(sc_) {}
+  std::vector<int> act(const std::vector<std::vector<double>>& positions) const {
+    if (positions.size() != sc_.uavs.size())
+      throw py::value_error("positions: " + std::to_string(positions.size()) + " for " +
+                            std::to_string(sc_.uavs.size()) + " UAVs");
+    std::vector<hetuav::Vec2> at;
+    for (const auto& p : positions) {
+      if (p.size() < 2) throw py::value_error("positions: each needs x and y");
+      at.emplace_back(p[0], p[1]);
+    }
+    py::gil_scoped_release free;
+    return planner_.act(at);
+  }
+
+ private:
+  hetuav::Scenario sc_;
+  P planner_;
+};
+
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
@@ -242,6 +269,14 @@ PYBIND11_MODULE(_core, m) {
         "Process-wide settings the Ipopt-based precoders want (glibc keeps freed memory, one "
         "BLAS thread unless chosen): an explicit choice of the application");
   m.attr("token_features") = hetuav::kTokenFeatures;
+  py::class_<Planner<hetuav::HeuristicExpert>>(m, "HeuristicExpert")
+      .def(py::init<const std::string&, const std::string&>(), py::arg("scenario"),
+           py::arg("scenarios_dir") = "")
+      .def("act", &Planner<hetuav::HeuristicExpert>::act, py::arg("positions"));
+  py::class_<Planner<hetuav::ScaPlanner>>(m, "ScaPlanner")
+      .def(py::init<const std::string&, const std::string&>(), py::arg("scenario"),
+           py::arg("scenarios_dir") = "")
+      .def("act", &Planner<hetuav::ScaPlanner>::act, py::arg("positions"));
   py::class_<Env>(m, "Env")
       .def(py::init<const std::string&, const std::string&, int, int, std::optional<double>,
                     const std::string&>(),

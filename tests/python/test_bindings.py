@@ -143,6 +143,27 @@ class ParallelEnvTest(unittest.TestCase):
         for a in env.agents:
             np.testing.assert_array_equal(first[a], again[a])
 
+    def test_planners_drive_the_environment_as_the_harness_does(self):
+        # The expert's episode in-process equals hetuav-sim --local --methods expert.
+        env = hetuav.parallel_env(scenario="paper-4uav", precoder="mrt", seed=30,
+                                  scenarios_dir=SCENARIOS_DIR)
+        expert = hetuav.heuristic_expert("paper-4uav", SCENARIOS_DIR)
+        env.reset()
+        while env.agents:
+            env.step(dict(zip(env.agents, expert.act(env.state().tolist()))))
+        with tempfile.TemporaryDirectory() as out:
+            subprocess.run([SIM, "--local", "--scenario", "paper-4uav", "--scenarios-dir", SCENARIOS_DIR,
+                            "--seeds", "30", "--methods", "expert", "--precoder", "mrt", "--out", out,
+                            "--no-progress"], check=True, capture_output=True, timeout=300)
+            with open(os.path.join(out, "summary.json"), encoding="utf-8") as f:
+                run = json.load(f)["runs"][0]
+        self.assertEqual(env.totals()["reward"], run["reward"])
+        self.assertEqual(env.totals()["energy_j"], run["energy_j"])
+        sca = hetuav.sca_planner("paper-4uav", SCENARIOS_DIR)
+        self.assertEqual(len(sca.act(env.state().tolist())), 4)
+        with self.assertRaisesRegex(ValueError, "positions"):
+            expert.act([[0, 0]])
+
     def test_bad_arguments_raise_value_error(self):
         for kwargs, word in (({"scenario": "no-such"}, "scenario"), ({"precoder": "sdp"}, "precoder"),
                              ({"slots": -1}, "slots"), ({"max_iterations": 0}, "max_iterations"),
