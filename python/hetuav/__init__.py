@@ -13,10 +13,10 @@
   episode environment with PettingZoo's ParallelEnv API (hetuav/env.py).
 """
 from .client import ApiError, Client, TransportError
-from .core import (evaluate, heuristic_expert, plan, precode, scenario, sca_planner,
-                   tune_process)
+from .core import (evaluate, heuristic_expert, plan, precode, precoder_arrays, scenario,
+                   sca_planner, tune_process)
 from .env import parallel_env
 
 __all__ = ["ApiError", "Client", "TransportError", "evaluate", "heuristic_expert", "parallel_env",
-           "plan", "precode", "scenario", "sca_planner", "tune_process"]
+           "plan", "precode", "precoder_arrays", "scenario", "sca_planner", "tune_process"]
 __version__ = "0.1.0"

@@ -5,6 +5,8 @@ the service's (the same api mapping and precoders). Bad requests raise ValueErro
 error code and the JSON pointer of the field at fault."""
 import json
 
+import numpy as np
+
 try:
     from . import _core
 except ImportError as e:  # the package was built without the bindings
@@ -19,10 +21,36 @@ def _ext():
     return _core
 
 
+def _numpy(value):
+    """NumPy values in a request: arrays as (nested) lists, complex entries as [re, im]."""
+    if isinstance(value, np.ndarray):
+        if np.iscomplexobj(value):
+            return np.stack([value.real, value.imag], axis=-1).tolist()
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"{type(value).__name__} is not JSON serialisable")
+
+
 def _request(request, name="request"):
     if not isinstance(request, dict):
         raise ValueError(f"{name} must be a dict, got {type(request).__name__}")
-    return json.dumps(request)
+    try:
+        return json.dumps(request, default=_numpy)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{name}: {e}") from None
+
+
+def precoder_arrays(answer):
+    """The precoders of a precode answer as NumPy: per UAV {"common": (M,) complex,
+    "private": (served, M) complex, "served_gts": list}."""
+    out = []
+    for u in answer["uavs"]:
+        c = np.asarray(u["common"], dtype=float)
+        p = np.asarray(u["private"], dtype=float).reshape(-1, c.shape[0], 2)
+        out.append({"common": c[:, 0] + 1j * c[:, 1], "private": p[..., 0] + 1j * p[..., 1],
+                    "served_gts": list(u["served_gts"])})
+    return out
 
 
 def precode(request):

@@ -46,6 +46,28 @@ class BindingsTest(unittest.TestCase):
                 self.assertEqual(without_timing(hetuav.precode(request)),
                                  without_timing(self.cli_precode(request)))
 
+    def test_numpy_in_and_out(self):
+        # Explicit channels as complex NumPy arrays in; the precoders as complex arrays out.
+        rng = np.random.default_rng(5)
+        gt = (rng.standard_normal((1, 2, 2)) + 1j * rng.standard_normal((1, 2, 2))) * 1e-5
+        eve = (rng.standard_normal((1, 1, 2)) + 1j * rng.standard_normal((1, 1, 2))) * 1e-7
+        req = {"uavs": [{"position_m": np.array([100.0, 100.0, 100.0]), "coverage_m": np.float64(60),
+                         "capacity": np.int64(2)}],
+               "gts": [{"position_m": [110, 100, 0]}, {"position_m": [90, 120, 0]}],
+               "eves": [{"position_m": [130, 100, 0]}],
+               "channels": {"gt": gt, "eve": eve}, "options": {"method": "zf"}}
+        answer = hetuav.precode(req)
+        (u,) = hetuav.precoder_arrays(answer)
+        self.assertEqual(u["private"].shape, (2, 2))
+        self.assertEqual(u["private"].dtype, np.complex128)
+        self.assertEqual(u["common"].shape, (2,))
+        # The arrays go back in as they came out: the evaluation reproduces the answer's F.
+        ev = hetuav.evaluate({**{k: v for k, v in req.items() if k != "options"},
+                              "precoders": [{"common": u["common"], "private": u["private"]}]})
+        self.assertEqual(ev["objective_bps_hz"], answer["objective_bps_hz"])
+        with self.assertRaisesRegex(ValueError, "request"):
+            hetuav.precode({**SMALL, "channel_seed": object()})
+
     def test_evaluate_reproduces_the_objective(self):
         pre = hetuav.precode({**SMALL, "options": {"method": "mrt"}})
         ev = hetuav.evaluate({**SMALL, "precoders": [{"common": u["common"], "private": u["private"]}
