@@ -535,10 +535,15 @@ components:
           description: >-
             Safe actions: each UAV, in index order, picks (greedy or sampled) among its
             admissible moves only: none whose target leaves [0, area_m]^2 before clipping and
-            none that ends within d_c (5 m) of another UAV, the UAVs decided before it at their
+            none that ends within d_c (collision_m) of another UAV, the UAVs decided before it at their
             next positions and the others where they are. A swarm that starts inside the area
             and d_c apart then ends every slot that way. false: the actor's choice among all
             actions (its target clipped to the area).
+        collision_m:
+          type: number
+          minimum: 0
+          default: 5
+          description: d_c of the safe-action rule (m), the scenario's collision distance.
     PlanResponse:
       type: object
       required: [policy, policy_sha256, actions, inference_ms]

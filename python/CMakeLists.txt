@@ -21,6 +21,9 @@ install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/hetuav DESTINATION ${HETUAV_PYTHON
 # installs pybind11-dev and python3-dev).
 # Off in the sanitizer presets: an instrumented module cannot load into Debian's interpreter.
 option(HETUAV_BUILD_PYTHON_BINDINGS "Build hetuav._core when pybind11 is found" ON)
+# The default preset (the tests' build) requires them, so that their tests cannot silently vanish.
+option(HETUAV_REQUIRE_PYTHON_BINDINGS "Fail the configuration when the bindings cannot be built"
+  OFF)
 set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The interpreter the bindings are for")
 if(HETUAV_BUILD_PYTHON_BINDINGS)
   find_package(Python 3 COMPONENTS Interpreter Development.Module QUIET)
@@ -34,6 +37,9 @@ if(HETUAV_BUILD_PYTHON_BINDINGS AND Python_FOUND AND pybind11_FOUND)
   target_link_libraries(hetuav_core_py PRIVATE hetuav::api hetuav_warnings)
   target_compile_definitions(hetuav_core_py PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_SCENARIOS_DIR}")
   install(TARGETS hetuav_core_py LIBRARY DESTINATION ${HETUAV_PYTHON_INSTALL_DIR}/hetuav)
+elseif(HETUAV_BUILD_PYTHON_BINDINGS AND HETUAV_REQUIRE_PYTHON_BINDINGS)
+  message(FATAL_ERROR "hetuav: the Python bindings need pybind11-dev and python3-dev for "
+                      "${Python_EXECUTABLE} (scripts/setup installs them)")
 else()
   message(STATUS "hetuav: Python bindings skipped (apt install pybind11-dev python3-dev)")
 endif()

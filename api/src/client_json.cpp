@@ -143,6 +143,7 @@ json plan_request_json(const PlanRequest& req) {
   j["mode"] = req.sample ? "sample" : "greedy";
   j["seed"] = req.seed;
   j["mask"] = req.mask;
+  j["collision_m"] = req.collision_m;
   return j;
 }
 

@@ -57,7 +57,7 @@ json policies_json(const PolicyRegistry& registry) {
 
 PlanRequest parse_plan_request(const json& j, const RequestLimits& L) {
   ObjectReader r(j, "");
-  r.allow_only({"policy", "area_m", "uavs", "gts", "eves", "mode", "seed", "mask"});
+  r.allow_only({"policy", "area_m", "uavs", "gts", "eves", "mode", "seed", "mask", "collision_m"});
   PlanRequest req;
   req.policy = r.string("policy");
   req.state.area_m = r.number("area_m", {0.0, L.max_coordinate_m, true, false});
@@ -82,6 +82,7 @@ PlanRequest parse_plan_request(const json& j, const RequestLimits& L) {
   req.sample = mode == "sample";
   req.seed = static_cast<std::uint64_t>(r.opt_integer("seed", 0, (1LL << 53)).value_or(0));
   req.mask = r.opt_boolean("mask").value_or(true);
+  req.collision_m = r.number_or("collision_m", req.collision_m, {0.0, L.max_coordinate_m});
   return req;
 }
 

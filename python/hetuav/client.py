@@ -34,8 +34,9 @@ class Client:
 
     base_url: e.g. "http://127.0.0.1:8080". timeout: seconds per attempt (a S2DC solve with the
     default deadline takes up to 10 s). retries: further attempts after a 503 (honouring its
-    Retry-After, capped at max_retry_after_s) or a connection error (jittered exponential
-    backoff), all within retry_budget_s. request_id_prefix: each request carries X-Request-Id
+    Retry-After, capped at max_retry_after_s) or a failed connection (jittered exponential
+    backoff), all within retry_budget_s. A timeout is not retried: the server may still be
+    solving the request, and sending it again would queue a second solve. request_id_prefix: each request carries X-Request-Id
     "<prefix>-<pid>-<n>". One Client may be shared by threads (a connection per thread, kept
     alive)."""
 
@@ -63,6 +64,7 @@ class Client:
         self._id_base = f"{request_id_prefix}-{os.getpid()}-"
         self._local = threading.local()
         self.stats = {"requests": 0, "retries": 0, "saturated": 0, "connection_errors": 0}
+        self._stats_lock = threading.Lock()
 
     # ---- routes --------------------------------------------------------------------------
     def precode(self, request):
@@ -138,18 +140,17 @@ class Client:
             headers["Content-Type"] = "application/json"
         start = time.monotonic()
         for attempt in range(self.retries + 1 if retry else 1):
-            self.stats["requests"] += 1
+            self._count("requests")
             wait = None
             try:
-                conn = self._connection()
-                conn.request(method, self._prefix + path, body=payload, headers=headers)
-                resp = conn.getresponse()
-                data = resp.read()
-                if resp.getheader("Connection", "").lower() == "close":
-                    self._drop_connection()
+                resp, data = self._exchange(method, path, payload, headers)
+            except TimeoutError as e:
+                self._drop_connection()
+                raise TransportError(f"{method} {self.base_url}{path}: no answer within "
+                                     f"{self.timeout} s ({e}; request id {rid})") from None
             except (OSError, http.client.HTTPException) as e:
                 self._drop_connection()
-                self.stats["connection_errors"] += 1
+                self._count("connection_errors")
                 error = TransportError(f"{method} {self.base_url}{path}: {e} (request id {rid})")
                 wait = self.backoff_s * 2 ** attempt * random.random()
             else:
@@ -157,7 +158,7 @@ class Client:
                     return resp.status, data
                 error = self._problem(resp.status, data, rid)
                 if resp.status == 503:
-                    self.stats["saturated"] += 1
+                    self._count("saturated")
                     after = _retry_after(resp.getheader("Retry-After"))
                     if after is not None and after <= self.max_retry_after_s:
                         wait = after + random.uniform(0.0, 0.1 * max(after, 0.05))
@@ -165,9 +166,35 @@ class Client:
                 raise error
             if time.monotonic() - start + wait > self.retry_budget_s:
                 raise error
-            self.stats["retries"] += 1
+            self._count("retries")
             time.sleep(wait)
         raise AssertionError("unreachable")
+
+    def _exchange(self, method, path, payload, headers):
+        """One request on this thread's connection. A kept-alive connection the server closed
+        while it was idle fails before anything was sent: that is retried once on a new
+        connection at once (it is not one of the caller's retries)."""
+        reused = getattr(self._local, "conn", None) is not None
+        try:
+            return self._send(method, path, payload, headers)
+        except (http.client.RemoteDisconnected, BrokenPipeError, ConnectionResetError):
+            if not reused:
+                raise
+            self._drop_connection()
+            return self._send(method, path, payload, headers)
+
+    def _send(self, method, path, payload, headers):
+        conn = self._connection()
+        conn.request(method, self._prefix + path, body=payload, headers=headers)
+        resp = conn.getresponse()
+        data = resp.read()
+        if resp.getheader("Connection", "").lower() == "close":
+            self._drop_connection()
+        return resp, data
+
+    def _count(self, key):
+        with self._stats_lock:
+            self.stats[key] += 1
 
     @staticmethod
     def _problem(status, data, rid):

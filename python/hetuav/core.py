@@ -27,6 +27,8 @@ def _numpy(value):
         if np.iscomplexobj(value):
             return np.stack([value.real, value.imag], axis=-1).tolist()
         return value.tolist()
+    if isinstance(value, (complex, np.complexfloating)):
+        return [float(value.real), float(value.imag)]
     if isinstance(value, np.generic):
         return value.item()
     raise TypeError(f"{type(value).__name__} is not JSON serialisable")

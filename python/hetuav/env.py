@@ -9,7 +9,10 @@
 Observations are each UAV's entity tokens (tokens x 8 float32: itself, the other UAVs, the
 GTs, the Eves; docs/model.md section 10), actions the 25-action index. infos[agent] holds the
 slot's energy_j, the swarm's secrecy sum and F, the UAV's out_of_area and collision flags, and
-action_mask: its admissible actions for the next slot given the others' current positions. An
+action_mask (int8): its admissible actions for the next slot given the others' current positions
+(the safe-action rule of /v1/plan). A masked action never leaves the area; since the agents move
+at once, two masked moves toward each other can still meet (/v1/plan, which decides the UAVs in
+index order, rules that out). An
 episode ends by its slot count: every agent is truncated. Spaces are Gymnasium's when gymnasium
 is importable, else stand-ins with n / shape and sample(). PettingZoo itself is not imported."""
 import numpy as np

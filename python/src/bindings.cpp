@@ -141,7 +141,10 @@ class Env {
   }
 
   py::list reset(std::uint64_t seed) {
-    env_->reset(seed);
+    {
+      std::lock_guard lock(mu_);
+      env_->reset(seed);
+    }
     return observations();
   }
 
@@ -151,6 +154,9 @@ class Env {
     hetuav::StepResult r;
     try {
       py::gil_scoped_release free;
+      // The GIL is free while the slot is precoded: another thread may step another Env, and
+      // this lock keeps a second thread off this one.
+      std::lock_guard lock(mu_);
       r = env_->step(actions);
     } catch (const std::invalid_argument& e) {
       throw py::value_error(std::string("actions: ") + e.what());
@@ -176,17 +182,19 @@ class Env {
   }
 
   // Each UAV's admissible actions for the next slot, given the others' current positions.
-  std::vector<py::array_t<bool>> masks() const {
+  // (int8, as Gymnasium's Discrete.sample(mask=...) takes it.)
+  std::vector<py::array_t<std::int8_t>> masks() const {
     const auto& P = sc_.params;
     const hetuav::SafeActions safe(P.area_m, P.collision_m, env_->action_space().speed_levels(),
                                    P.slot_s);
-    std::vector<py::array_t<bool>> out;
+    std::vector<py::array_t<std::int8_t>> out;
     std::vector<char> mask;
     for (int k = 0; k < uavs(); ++k) {
       safe.admissible(env_->state().uav_positions, static_cast<std::size_t>(k), mask);
-      py::array_t<bool> m(static_cast<py::ssize_t>(mask.size()));
+      py::array_t<std::int8_t> m(static_cast<py::ssize_t>(mask.size()));
       auto v = m.mutable_unchecked<1>();
-      for (std::size_t a = 0; a < mask.size(); ++a) v(static_cast<py::ssize_t>(a)) = mask[a] != 0;
+      for (std::size_t a = 0; a < mask.size(); ++a)
+        v(static_cast<py::ssize_t>(a)) = static_cast<std::int8_t>(mask[a] != 0);
       out.push_back(std::move(m));
     }
     return out;
@@ -227,6 +235,7 @@ class Env {
  private:
   hetuav::Scenario sc_;
   std::unique_ptr<hetuav::Environment> env_;
+  std::mutex mu_;
 };
 
 // A planner over a scenario (the heuristic expert or the SCA planner): the swarm's next actions

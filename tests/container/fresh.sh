@@ -49,6 +49,7 @@ step "scripts/run exited $code after SIGTERM"
 ((code == 0)) || status=1
 
 start=$SECONDS
+set -f  # TEST_ARGS splits into words; a ctest pattern such as 'S2dc.*' must not glob
 # shellcheck disable=SC2086
 if scripts/test ${TEST_ARGS:-} >"$logs/test.log" 2>&1; then
   step "scripts/test passed in $((SECONDS - start)) s"

@@ -67,6 +67,13 @@ class BindingsTest(unittest.TestCase):
         self.assertEqual(ev["objective_bps_hz"], answer["objective_bps_hz"])
         with self.assertRaisesRegex(ValueError, "request"):
             hetuav.precode({**SMALL, "channel_seed": object()})
+        # Complex NumPy scalars (and Python complex) as [re, im].
+        pre = hetuav.precode({**SMALL, "options": {"method": "mrt"}})
+        as_complex = lambda vec: [np.complex128(re + 1j * im) for re, im in vec]  # noqa: E731
+        ev = hetuav.evaluate({**SMALL, "precoders": [
+            {"common": [complex(re, im) for re, im in u["common"]],
+             "private": [as_complex(p) for p in u["private"]]} for u in pre["uavs"]]})
+        self.assertEqual(ev["objective_bps_hz"], pre["objective_bps_hz"])
 
     def test_evaluate_reproduces_the_objective(self):
         pre = hetuav.precode({**SMALL, "options": {"method": "mrt"}})
@@ -143,6 +150,7 @@ class ParallelEnvTest(unittest.TestCase):
             for a in env.agents:
                 self.assertTrue(env.observation_space(a).contains(obs[a]), a)
                 self.assertEqual(infos[a]["action_mask"].shape, (env.action_space(a).n,))
+                self.assertEqual(infos[a]["action_mask"].dtype, np.int8)
             live = list(env.agents)
             actions = {a: env.action_space(a).sample(mask=infos[a]["action_mask"]) for a in live}
             for a in live:
@@ -152,8 +160,8 @@ class ParallelEnvTest(unittest.TestCase):
             for d in (obs, rewards, terminations, truncations, infos):
                 self.assertEqual(set(d), set(live))
             self.assertTrue(all(isinstance(r, float) for r in rewards.values()))
-            # Masked actions: never out of the area, never a collision.
-            self.assertFalse(any(i["out_of_area"] or i["collision"] for i in infos.values()))
+            # Masked actions never leave the area (simultaneous moves may still meet).
+            self.assertFalse(any(i["out_of_area"] for i in infos.values()))
         self.assertEqual(steps, 5)
         self.assertTrue(all(truncations.values()))
         self.assertFalse(any(terminations.values()))

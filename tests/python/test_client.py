@@ -93,6 +93,9 @@ class StandIn(http.server.BaseHTTPRequestHandler):
         self.rfile.read(int(self.headers.get("Content-Length", 0)))
         StandIn.seen.append((time.monotonic(), self.headers.get("X-Request-Id")))
         status, retry_after = StandIn.script.pop(0) if StandIn.script else (200, None)
+        if status == "slow":  # answers after the client's timeout
+            time.sleep(1.0)
+            status = 200
         body = (b'{"ok": true}\n' if status == 200 else
                 b'{"type": "x", "title": "busy", "status": 503, "code": "saturated", "detail": "busy"}\n')
         self.send_response(status)
@@ -139,6 +142,14 @@ class RetryTest(unittest.TestCase):
         with self.assertRaises(hetuav.ApiError):
             c.precode(SMALL)
         self.assertEqual(len(StandIn.seen), 3)  # 1 + the one retry
+
+    def test_a_timeout_is_not_retried(self):
+        # The server may still be solving: a second copy would queue a second solve.
+        StandIn.script = [("slow", None)]
+        c = hetuav.Client(self.url, timeout=0.3, retries=3)
+        with self.assertRaisesRegex(hetuav.TransportError, "no answer within"):
+            c.precode(SMALL)
+        self.assertEqual(len(StandIn.seen), 1)
 
     def test_connection_errors_end_in_transport_error(self):
         c = hetuav.Client(f"http://127.0.0.1:{free_port()}", retries=2, backoff_s=0.01)

@@ -22,7 +22,7 @@ struct PlanRequest {
   std::uint64_t seed = 0;
   /// Safe actions (policy/safe_actions.hpp): each UAV picks among its admissible moves only.
   bool mask = true;
-  /// d_c of the safe-action rule (the model's; not part of the request).
+  /// d_c of the safe-action rule (request member collision_m; default the model's).
   double collision_m = ModelParams{}.collision_m;
 };
 
