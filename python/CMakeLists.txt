@@ -27,7 +27,12 @@ option(HETUAV_REQUIRE_PYTHON_BINDINGS "Fail the configuration when the bindings 
 set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The interpreter the bindings are for")
 if(HETUAV_BUILD_PYTHON_BINDINGS)
   find_package(Python 3 COMPONENTS Interpreter Development.Module QUIET)
-  find_package(pybind11 CONFIG QUIET)
+  if(Python_FOUND)
+    # pybind11 with CMake's FindPython and the interpreter above (its own legacy search would
+    # run whatever python3 comes first on PATH).
+    set(PYBIND11_FINDPYTHON ON)
+    find_package(pybind11 CONFIG QUIET)
+  endif()
 endif()
 if(HETUAV_BUILD_PYTHON_BINDINGS AND Python_FOUND AND pybind11_FOUND)
   message(STATUS "hetuav: Python bindings for ${Python_EXECUTABLE} (${Python_VERSION})")
