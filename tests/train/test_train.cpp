@@ -471,6 +471,32 @@ TEST(Learning, DistillationImitatesTheExpert) {
   EXPECT_GE(after, 0.8);
 }
 
+// Training acts as /v1/plan serves: among the safe actions only (greedy and sampled, movement
+// heads and coupled movement x codebook heads).
+TEST(Sac, ActPicksOnlyAllowedActions) {
+  torch::manual_seed(2);
+  for (const int per_move : {1, 6}) {
+    SacConfig cfg;
+    cfg.actor = tiny_net(25 * per_move);
+    cfg.critic = tiny_net(25 * per_move);
+    SacAgent agent(cfg);
+    TokenMatrix s = TokenMatrix::Random(3, kTokenFeatures);
+    torch::Generator gen = at::detail::createCPUGenerator(11);
+    std::mt19937_64 rng(per_move);
+    for (int trial = 0; trial < 60; ++trial) {
+      std::vector<char> allowed(25, 0);
+      for (auto& a : allowed) a = static_cast<char>(rng() % 4 == 0);
+      allowed[rng() % 25] = 1;
+      for (const bool greedy : {true, false}) {
+        const int a = agent.act(s, greedy, gen, &allowed);
+        ASSERT_GE(a, 0);
+        ASSERT_LT(a, 25 * per_move);
+        EXPECT_TRUE(allowed[static_cast<std::size_t>(a / per_move)]) << a << " " << greedy;
+      }
+    }
+  }
+}
+
 TEST(Learning, OnlineSacFindsTheRewardingAction) {
   // One state, 5 actions, reward 1 for action 3 and 0 otherwise, episodes of one step: the
   // greedy action must become 3 and the temperature must adapt (it starts far above target).

@@ -1,5 +1,7 @@
 #include "hetuav/train/sac.hpp"
 
+#include <limits>
+
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -136,9 +138,19 @@ UpdateStats SacAgent::update(const Batch& b, double cql_beta, bool learn_alpha) 
   return st;
 }
 
-int SacAgent::act(const TokenMatrix& tokens, bool greedy, torch::Generator& gen) {
+int SacAgent::act(const TokenMatrix& tokens, bool greedy, torch::Generator& gen,
+                  const std::vector<char>* allowed) {
   torch::NoGradGuard ng;
-  const auto logits = actor_->forward(tokens_tensor(tokens))[0];
+  auto logits = actor_->forward(tokens_tensor(tokens))[0];
+  if (allowed && !allowed->empty()) {
+    const auto n = logits.size(0);
+    const auto per_move = n / static_cast<std::int64_t>(allowed->size());
+    auto keep = torch::zeros({n}, torch::kBool);
+    auto k = keep.accessor<bool, 1>();
+    for (std::int64_t a = 0; a < n; ++a)
+      k[a] = (*allowed)[static_cast<std::size_t>(a / per_move)] != 0;
+    logits = logits.masked_fill(keep.logical_not(), -std::numeric_limits<float>::infinity());
+  }
   if (greedy) return static_cast<int>(logits.argmax().item<std::int64_t>());
   const auto probs = torch::softmax(logits, 0);
   return static_cast<int>(torch::multinomial(probs, 1, false, gen).item<std::int64_t>());

@@ -18,6 +18,7 @@
 #include "hetuav/model/random.hpp"
 #include "hetuav/planning/environment.hpp"
 #include "hetuav/planning/expert.hpp"
+#include "hetuav/policy/safe_actions.hpp"
 #include "hetuav/precoding/baselines.hpp"
 #include "hetuav/precoding/codebook.hpp"
 #include "hetuav/runtime/blas_threads.hpp"
@@ -73,13 +74,26 @@ struct Team {
     for (int k = 0; k < uavs; ++k) agents.push_back(std::make_unique<SacAgent>(sc));
   }
   /// Every agent's action for the swarm at `positions` (greedy or sampled); `tok` is scratch.
+  /// Every agent's action, each among its safe actions (policy/safe_actions.hpp: the UAVs in
+  /// index order, the decided ones at their next positions), as /v1/plan chooses.
   std::vector<int> act(const Scenario& sc, const std::vector<Vec2>& positions, bool greedy,
                        torch::Generator& gen, TokenMatrix& tok) {
     const SwarmState s = swarm_state(sc, positions);
+    const auto& P = sc.params;
+    const SafeActions safe(P.area_m, P.collision_m, ActionSpace(P).speed_levels(), P.slot_s);
+    const int per_move = std::max(codebook, 1);
+    std::vector<Vec2> next = positions;
+    std::vector<char> mask;
     std::vector<int> actions;
     for (std::size_t k = 0; k < agents.size(); ++k) {
       encode_observation(s, static_cast<int>(k), tok);
-      actions.push_back(agents[k]->act(tok, greedy, gen));
+      if (safe.admissible(next, k, mask) == 0) {
+        mask.assign(mask.size(), 0);
+        mask[static_cast<std::size_t>(safe.fallback(next, k))] = 1;
+      }
+      const int a = agents[k]->act(tok, greedy, gen, &mask);
+      actions.push_back(a);
+      next[k] = safe.target(next[k], a / per_move);
     }
     return actions;
   }

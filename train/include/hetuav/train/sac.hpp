@@ -63,8 +63,11 @@ class SacAgent {
   /// One gradient step of the critics (Bellman + cql_beta * CQL), the actor and (when
   /// learn_alpha) the temperature; then the soft target update.
   UpdateStats update(const Batch& batch, double cql_beta, bool learn_alpha);
-  /// An action for one observation (n x F): argmax when greedy, else sampled with `gen`.
-  int act(const TokenMatrix& tokens, bool greedy, torch::Generator& gen);
+  /// An action for one observation (n x F): argmax when greedy, else sampled with `gen`; with
+  /// `allowed` (one entry per movement; an action a is movement a / (actions / movements)), only
+  /// among the allowed actions.
+  int act(const TokenMatrix& tokens, bool greedy, torch::Generator& gen,
+          const std::vector<char>* allowed = nullptr);
   double alpha() const;
   double target_entropy() const;
   TokenNet& actor() { return actor_; }
