@@ -352,13 +352,15 @@ ScaPlan ScaPlanner::plan(const std::vector<Vec2>& positions) const {
   }
   out.continuous = q;
 
-  // Rounding: UAVs in index order take the action landing nearest their SCA position.
+  // Rounding: UAVs in index order take the action landing nearest their SCA position among the
+  // safe ones (policy/safe_actions.hpp: no move that leaves the area, none within d_c).
   out.actions.assign(K, space_.encode(0, Direction::kStill));
   std::vector<Vec2> next_pos = positions;
   for (std::size_t k = 0; k < K; ++k) {
     double best = std::numeric_limits<double>::infinity();
     for (int a = 0; a < space_.size(); ++a) {
-      const Vec2 to = clip_to_area(P, move_target(P, positions[k], space_.decode(a)));
+      const Vec2 to = move_target(P, positions[k], space_.decode(a));
+      if (clip_to_area(P, to) != to) continue;
       bool clash = false;
       for (std::size_t j = 0; j < K && !clash; ++j)
         if (j != k && (to - next_pos[j]).norm() < P.collision_m) clash = true;
