@@ -150,10 +150,7 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* po
     int masked = 0;
     const char* allowed = nullptr;
     if (req.mask) {
-      const int n = safe.admissible(next, static_cast<std::size_t>(k), mask);
-      masked = safe.moves() - n;
-      if (n == 0)
-        mask[static_cast<std::size_t>(safe.fallback(next, static_cast<std::size_t>(k)))] = 1;
+      masked = safe.choices(next, static_cast<std::size_t>(k), mask);
       allowed = mask.data();
     }
     const int a = choose_action(probs, allowed, per_move, req.sample,

@@ -206,6 +206,17 @@ class ServiceTest(unittest.TestCase):
         self.assertGreaterEqual(masked["next_position_m"][0], 0)
         self.problem(self.srv.post("/v1/plan", plan_request(mask="yes")), 400, "invalid_type", "/mask")
         self.problem(self.srv.post("/v1/plan", plan_request(mask=None)), 400, "invalid_type", "/mask")
+        self.problem(self.srv.post("/v1/plan", plan_request(collision_m=-1)), 400, "out_of_range",
+                     "/collision_m")
+        self.problem(self.srv.post("/v1/plan", plan_request(collision_m="5")), 400, "invalid_type",
+                     "/collision_m")
+        # A larger d_c masks more: a UAV 20 m from another loses the moves that end near it.
+        near = plan_request()
+        near["uavs"][1]["position_m"] = [near["uavs"][0]["position_m"][0] + 20,
+                                         near["uavs"][0]["position_m"][1], 100]
+        base = self.srv.post("/v1/plan", near).json()["actions"][0]["masked_actions"]
+        wide = self.srv.post("/v1/plan", {**near, "collision_m": 30}).json()["actions"][0]["masked_actions"]
+        self.assertGreater(wide, base)
         s1 = self.srv.post("/v1/plan", plan_request(mode="sample", seed=9)).json()
         s2 = self.srv.post("/v1/plan", plan_request(mode="sample", seed=9)).json()
         self.assertEqual([a["action"] for a in s1["actions"]], [a["action"] for a in s2["actions"]])

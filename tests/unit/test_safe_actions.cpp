@@ -106,6 +106,16 @@ TEST(SafeActions, FallbackMovesAwayFromTheNearestUav) {
   safe.admissible(next, 0, mask);
   EXPECT_FALSE(mask[move(0, hetuav::Direction::kStill)]);
   EXPECT_EQ(safe.fallback(next, 0), move(4, hetuav::Direction::kMinusX));
+  // What a policy may choose: the admissible moves; the fallback alone when there are none.
+  const int admissible = safe.admissible(next, 0, mask);
+  EXPECT_EQ(safe.choices(next, 0, mask), safe.moves() - admissible);
+  EXPECT_EQ(std::count(mask.begin(), mask.end(), 1), admissible);
+  // d_c of 100 m: every move (at most 25 m) ends within d_c of the other UAV.
+  const SafeActions wide(400.0, 100.0, kSpeeds);
+  ASSERT_EQ(wide.admissible(next, 0, mask), 0);
+  EXPECT_EQ(wide.choices(next, 0, mask), wide.moves());
+  EXPECT_EQ(std::count(mask.begin(), mask.end(), 1), 1);
+  EXPECT_TRUE(mask[static_cast<std::size_t>(move(4, hetuav::Direction::kMinusX))]);
 }
 
 // Every shipped policy, masked, on random states of its scenario: the next positions /v1/plan
@@ -118,6 +128,7 @@ TEST(SafeActions, EveryShippedPolicyMaskedStaysInsideAndApart) {
     const hetuav::api::Policy* p = reg.find(name);
     const hetuav::Scenario sc = hetuav::make_builtin_scenario(p->scenario, 30);
     const double D = sc.params.area_m;
+    const SafeActions safe(D, sc.params.collision_m, p->speed_levels_mps);
     for (int trial = 0; trial < 40; ++trial) {
       std::vector<Vec2> start;
       // Near the border and near each other often: where the unmasked policies fail.
@@ -143,8 +154,7 @@ TEST(SafeActions, EveryShippedPolicyMaskedStaysInsideAndApart) {
       for (std::size_t a = 0; a < next.size(); ++a) {
         const Vec2 unclipped(next[a]);  // masked moves are never clipped: compare with the move
         const int m = out["actions"][a]["action"];
-        const Vec2 t =
-            SafeActions(D, sc.params.collision_m, p->speed_levels_mps).target(start[a], m);
+        const Vec2 t = safe.target(start[a], m);
         EXPECT_LT((t - unclipped).norm(), 1e-9) << name << " " << trial << ": clipped";
         EXPECT_TRUE(t.x() >= 0.0 && t.x() <= D && t.y() >= 0.0 && t.y() <= D) << name;
         for (std::size_t b = a + 1; b < next.size(); ++b)

@@ -87,10 +87,7 @@ struct Team {
     std::vector<int> actions;
     for (std::size_t k = 0; k < agents.size(); ++k) {
       encode_observation(s, static_cast<int>(k), tok);
-      if (safe.admissible(next, k, mask) == 0) {
-        mask.assign(mask.size(), 0);
-        mask[static_cast<std::size_t>(safe.fallback(next, k))] = 1;
-      }
+      safe.choices(next, k, mask);
       const int a = agents[k]->act(tok, greedy, gen, &mask);
       actions.push_back(a);
       next[k] = safe.target(next[k], a / per_move);

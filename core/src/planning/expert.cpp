@@ -8,6 +8,7 @@
 
 #include "hetuav/model/energy.hpp"
 #include "hetuav/planning/environment.hpp"
+#include "hetuav/policy/safe_actions.hpp"
 
 namespace hetuav {
 
@@ -94,20 +95,19 @@ std::vector<int> HeuristicExpert::act(const std::vector<Vec2>& positions) const 
     throw std::invalid_argument("expert: " + std::to_string(positions.size()) + " positions for " +
                                 std::to_string(K) + " UAVs");
   const double step_scale = P.v_max_mps * P.slot_s;
+  // The moves are the safe ones (policy/safe_actions.hpp), the UAVs deciding in index order.
+  const SafeActions safe(P.area_m, P.collision_m, space_.speed_levels(), P.slot_s);
+  std::vector<char> mask;
   std::vector<Vec2> next = positions;  // decided UAVs hold their next position
   std::vector<int> out(K, space_.encode(0, Direction::kStill));
   for (std::size_t k = 0; k < K; ++k) {
     const double slack = options_.slack_fraction * scenario_.uavs[k].coverage_m;
     double best = std::numeric_limits<double>::infinity();
     int best_a = out[k];
+    safe.admissible(next, k, mask);
     for (int a = 0; a < space_.size(); ++a) {
-      // The safe-action rule (policy/safe_actions.hpp): no move whose target leaves the area.
-      const Vec2 p = move_target(P, positions[k], space_.decode(a));
-      if (clip_to_area(P, p) != p) continue;
-      bool collides = false;
-      for (std::size_t j = 0; j < K; ++j)
-        if (j != k && (p - next[j]).norm() < P.collision_m) collides = true;
-      if (collides) continue;
+      if (!mask[static_cast<std::size_t>(a)]) continue;
+      const Vec2 p = safe.target(positions[k], a);
       const double dist = std::max(0.0, (p - targets_[k]).norm() - slack);
       const double score =
           dist / step_scale + options_.energy_weight * power_ratio_[static_cast<std::size_t>(a)];

@@ -9,6 +9,7 @@
 #include "hetuav/model/channel.hpp"
 #include "hetuav/model/energy.hpp"
 #include "hetuav/planning/environment.hpp"
+#include "hetuav/policy/safe_actions.hpp"
 #include "nlp/nlp.hpp"
 
 namespace hetuav {
@@ -355,16 +356,15 @@ ScaPlan ScaPlanner::plan(const std::vector<Vec2>& positions) const {
   // Rounding: UAVs in index order take the action landing nearest their SCA position among the
   // safe ones (policy/safe_actions.hpp: no move that leaves the area, none within d_c).
   out.actions.assign(K, space_.encode(0, Direction::kStill));
+  const SafeActions safe(P.area_m, P.collision_m, space_.speed_levels(), P.slot_s);
+  std::vector<char> mask;
   std::vector<Vec2> next_pos = positions;
   for (std::size_t k = 0; k < K; ++k) {
     double best = std::numeric_limits<double>::infinity();
+    safe.admissible(next_pos, k, mask);
     for (int a = 0; a < space_.size(); ++a) {
-      const Vec2 to = move_target(P, positions[k], space_.decode(a));
-      if (clip_to_area(P, to) != to) continue;
-      bool clash = false;
-      for (std::size_t j = 0; j < K && !clash; ++j)
-        if (j != k && (to - next_pos[j]).norm() < P.collision_m) clash = true;
-      if (clash) continue;
+      if (!mask[static_cast<std::size_t>(a)]) continue;
+      const Vec2 to = safe.target(positions[k], a);
       const double d = (to - q[k]).squaredNorm();
       if (d < best - 1e-12) best = d, out.actions[k] = a;
     }

@@ -31,13 +31,17 @@ Vec2 SafeActions::target(const Vec2& p, int move) const {
   return p + speed * slot_s_ * direction_vector(dir);
 }
 
+bool SafeActions::inside(const Vec2& t) const {
+  return t.x() >= 0.0 && t.x() <= area_m_ && t.y() >= 0.0 && t.y() <= area_m_;
+}
+
 int SafeActions::admissible(const std::vector<Vec2>& next, std::size_t k,
                             std::vector<char>& mask) const {
   mask.assign(static_cast<std::size_t>(moves()), 0);
   int count = 0;
   for (int m = 0; m < moves(); ++m) {
     const Vec2 t = target(next[k], m);
-    if (!(t.x() >= 0.0 && t.x() <= area_m_ && t.y() >= 0.0 && t.y() <= area_m_)) continue;
+    if (!inside(t)) continue;
     bool close = false;
     for (std::size_t j = 0; j < next.size() && !close; ++j)
       close = j != k && (t - next[j]).norm() < collision_m_;
@@ -53,7 +57,7 @@ int SafeActions::fallback(const std::vector<Vec2>& next, std::size_t k) const {
   double best_gap = -std::numeric_limits<double>::infinity();
   for (int m = 0; m < moves(); ++m) {
     const Vec2 t = target(next[k], m);
-    if (!(t.x() >= 0.0 && t.x() <= area_m_ && t.y() >= 0.0 && t.y() <= area_m_)) continue;
+    if (!inside(t)) continue;
     double gap = std::numeric_limits<double>::infinity();
     for (std::size_t j = 0; j < next.size(); ++j)
       if (j != k) gap = std::min(gap, (t - next[j]).norm());
@@ -63,6 +67,13 @@ int SafeActions::fallback(const std::vector<Vec2>& next, std::size_t k) const {
     }
   }
   return best;
+}
+
+int SafeActions::choices(const std::vector<Vec2>& next, std::size_t k,
+                         std::vector<char>& mask) const {
+  const int n = admissible(next, k, mask);
+  if (n == 0) mask[static_cast<std::size_t>(fallback(next, k))] = 1;
+  return moves() - n;
 }
 
 }  // namespace hetuav

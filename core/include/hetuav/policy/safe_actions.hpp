@@ -30,8 +30,13 @@ class SafeActions {
   /// When no move is admissible (the swarm started closer than d_c, or outside the area): the
   /// in-area move farthest from the nearest other UAV (hover when none is in the area).
   int fallback(const std::vector<Vec2>& next, std::size_t k) const;
+  /// The moves UAV k may choose (what a policy picks among): its admissible ones, or the
+  /// fallback alone when none is. Returns how many moves the rule excluded.
+  int choices(const std::vector<Vec2>& next, std::size_t k, std::vector<char>& mask) const;
 
  private:
+  bool inside(const Vec2& t) const;
+
   double area_m_, collision_m_, slot_s_;
   std::vector<double> speeds_;
 };
