@@ -8,6 +8,9 @@ add_library(hetuav_train
   src/config.cpp
   src/collect.cpp
   src/distill.cpp
+  src/dagger.cpp
+  src/dagger_stage.cpp
+  src/teachers.cpp
   src/adapt.cpp
   src/export_eval.cpp)
 target_include_directories(hetuav_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

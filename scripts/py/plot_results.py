@@ -194,16 +194,57 @@ def training(dirs, out):
     plt.close(fig)
 
 
+def dagger(dirs, out, refs):
+    """Per DAgger round (dagger/dagger.csv of each run): the greedy student's episode reward on
+    the selection seeds, and its agreement with the teacher (new states before training, and
+    along its own greedy path)."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4))
+    for i, d in enumerate(dirs):
+        with open(os.path.join(d, "dagger", "dagger.csv")) as f:
+            rows = list(csv.DictReader(f))
+        c = COLORS[i % len(COLORS)]
+        name = os.path.basename(os.path.normpath(d))
+        rounds = [int(r["round"]) for r in rows]
+        a1.plot(rounds, [float(r["reward"]) for r in rows], "-o", ms=3, color=c, label=name)
+        held = [(int(r["round"]), float(r["on_policy_agreement"])) for r in rows
+                if float(r["on_policy_agreement"]) >= 0]
+        a2.plot([h[0] for h in held], [h[1] for h in held], "-o", ms=3, color=c,
+                label=f"{name}: new states, before training")
+        a2.plot(rounds, [float(r["greedy_agreement"]) for r in rows], ":", color=c,
+                label=f"{name}: along the greedy path")
+    for j, (label, value) in enumerate(refs):
+        a1.axhline(value, color="0.4", ls=["--", "-.", ":"][j % 3], lw=1, label=label)
+    a1.set_ylabel("greedy episode reward (selection seeds)")
+    a2.set_ylabel("top-1 agreement with the teacher")
+    a2.set_ylim(0, 1)
+    for ax in (a1, a2):
+        ax.set_xlabel("DAgger round")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("DAgger from the SCA planner: reward and agreement per round")
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("kind", choices=["run", "sweep", "training"])
+    ap.add_argument("kind", choices=["run", "sweep", "training", "dagger"])
     ap.add_argument("dirs", nargs="+")
     ap.add_argument("--out", default=None)
     ap.add_argument("--method", default=None, help="method of the trajectory plot")
     ap.add_argument("--seed", type=int, default=None, help="seed of the trajectory plot")
+    ap.add_argument("--ref", action="append", default=[],
+                    help="dagger: a reference line LABEL=VALUE (e.g. a baseline's reward)")
     a = ap.parse_args()
     out = a.out or a.dirs[0]
     os.makedirs(out, exist_ok=True)
+    if a.kind == "dagger":
+        p = os.path.join(a.out or ".", "dagger.png")
+        refs = [(r.rsplit("=", 1)[0], float(r.rsplit("=", 1)[1])) for r in a.ref]
+        dagger(a.dirs, p, refs)
+        print(p)
+        return
     if a.kind == "training":
         p = os.path.join(a.out or ".", "training.png")
         training(a.dirs, p)

@@ -1,6 +1,6 @@
 include(GoogleTest)
 # Trainer tests (built when LibTorch is found).
-add_executable(train_tests test_train.cpp)
+add_executable(train_tests test_train.cpp test_dagger.cpp)
 target_link_libraries(train_tests PRIVATE hetuav_train hetuav_process PkgConfig::HTTPLIB
   GTest::gtest_main hetuav_warnings)
 target_compile_definitions(train_tests PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_SCENARIOS_DIR}"

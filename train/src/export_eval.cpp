@@ -5,6 +5,20 @@ namespace hetuav::train {
 
 using namespace detail;
 
+namespace {
+
+bool same_actors(Team& team) {
+  const auto first = team.agents[0]->actor()->parameters();
+  for (std::size_t k = 1; k < team.agents.size(); ++k) {
+    const auto other = team.agents[k]->actor()->parameters();
+    for (std::size_t i = 0; i < first.size(); ++i)
+      if (!torch::equal(first[i], other[i])) return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 fs::path export_policy(const TrainConfig& c, const fs::path& checkpoint, const std::string& name,
                        std::ostream& log) {
   set_threads(c);
@@ -23,12 +37,18 @@ fs::path export_policy(const TrainConfig& c, const fs::path& checkpoint, const s
   p.version = c.policy_version;
   p.scenario = sc.name;
   p.speed_levels_mps = ActionSpace(sc.params).speed_levels();
+  // Actors that are all the same network (a shared actor's copies) export as one agent.
+  const bool shared = same_actors(team);
   for (int k = 0; k < K; ++k) {
-    p.uav_agent.push_back(k);
-    p.agents.push_back(to_actor_weights(team.agents[static_cast<std::size_t>(k)]->actor()));
+    p.uav_agent.push_back(shared ? 0 : k);
+    if (!shared || k == 0)
+      p.agents.push_back(to_actor_weights(team.agents[static_cast<std::size_t>(k)]->actor()));
   }
   p.recipe = to_json(c);
   p.recipe["checkpoint"] = checkpoint.filename().string();
+  // A DAgger checkpoint names the teacher it learned from (dagger.teacher may say "best").
+  if (std::ifstream t(checkpoint.parent_path() / "teacher.json"); t)
+    p.recipe["dagger"]["learned_from"] = nlohmann::json::parse(t).at("teacher");
   // Test vectors: each agent's observation at the start and after a few random moves, plus a
   // smaller swarm view (fewer GTs and Eves): the engine must agree on any entity count.
   std::mt19937_64 rng(c.seed);
@@ -44,7 +64,7 @@ fs::path export_policy(const TrainConfig& c, const fs::path& checkpoint, const s
         s.eves.resize(std::min<std::size_t>(s.eves.size(), 1));
       }
       api::PolicyExport::TestVector tv;
-      tv.agent = k;
+      tv.agent = shared ? 0 : k;
       encode_observation(s, k, tv.tokens);
       const auto logits = team.agents[static_cast<std::size_t>(k)]
                               ->actor()
@@ -57,7 +77,8 @@ fs::path export_policy(const TrainConfig& c, const fs::path& checkpoint, const s
   const fs::path dir = fs::path(c.out) / "policies";
   const fs::path manifest = api::write_policy(dir, p);
   (void)api::load_policy(manifest);  // the loader's own checks, test vectors included
-  log << "export: " << manifest.string() << " (" << K << " agents, test vectors verified)\n";
+  log << "export: " << manifest.string() << " (" << p.agents.size() << " agent(s) for " << K
+      << " UAVs, test vectors verified)\n";
   return manifest;
 }
 
@@ -168,7 +189,7 @@ void evaluate(const TrainConfig& c, const std::vector<std::uint64_t>& seeds,
     client::run_sim(o, log);
   };
   for (const auto& p : policies) run({"policy"}, p);
-  run({"expert", "hover", "random"}, "");
+  run({"expert", "sca", "hover", "random"}, "");
   merge_eval(c, policies, log);
 }
 

@@ -23,6 +23,12 @@ int main(int argc, char** argv) {
   c_collect->add_option("--shards", shards, "number of shards (run them in parallel)");
   auto* c_distill = app.add_subcommand("distill", "CQL distillation -> distilled.pt");
   common(c_distill);
+  auto* c_teachers = app.add_subcommand(
+      "teachers", "the candidate teachers' own episodes -> teachers/summary.{md,json}");
+  common(c_teachers);
+  auto* c_dagger =
+      app.add_subcommand("dagger", "DAgger from a planner teacher -> dagger/checkpoint.pt");
+  common(c_dagger);
   auto* c_adapt = app.add_subcommand("adapt", "online ISAC -> RUN/checkpoint.pt");
   std::string run = "guided";
   common(c_adapt);
@@ -71,6 +77,10 @@ int main(int argc, char** argv) {
       collect(cfg, std::cout, shard, shards);
     } else if (c_distill->parsed()) {
       distill(cfg, std::cout);
+    } else if (c_teachers->parsed()) {
+      measure_teachers(cfg, std::cout);
+    } else if (c_dagger->parsed()) {
+      dagger(cfg, std::cout);
     } else if (c_adapt->parsed()) {
       adapt(cfg, run, std::cout);
     } else if (c_export->parsed()) {

@@ -18,10 +18,12 @@
 #include "hetuav/model/random.hpp"
 #include "hetuav/planning/environment.hpp"
 #include "hetuav/planning/expert.hpp"
+#include "hetuav/planning/sca_planner.hpp"
 #include "hetuav/policy/safe_actions.hpp"
 #include "hetuav/precoding/baselines.hpp"
 #include "hetuav/precoding/codebook.hpp"
 #include "hetuav/runtime/blas_threads.hpp"
+#include "hetuav/train/dagger.hpp"
 #include "hetuav/train/llm_expert.hpp"
 #include "hetuav/train/pipeline.hpp"
 #include "hetuav/train/replay.hpp"
@@ -73,26 +75,18 @@ struct Team {
   Team(const SacConfig& sc, int uavs, int codebook_size = 0) : codebook(codebook_size) {
     for (int k = 0; k < uavs; ++k) agents.push_back(std::make_unique<SacAgent>(sc));
   }
-  /// Every agent's action for the swarm at `positions` (greedy or sampled); `tok` is scratch.
-  /// Every agent's action, each among its safe actions (policy/safe_actions.hpp: the UAVs in
-  /// index order, the decided ones at their next positions), as /v1/plan chooses.
+  /// Every agent's action for the swarm at `positions` (greedy or sampled), each among its safe
+  /// actions as /v1/plan chooses (choose_safely); `tok` is scratch.
   std::vector<int> act(const Scenario& sc, const std::vector<Vec2>& positions, bool greedy,
                        torch::Generator& gen, TokenMatrix& tok) {
     const SwarmState s = swarm_state(sc, positions);
-    const auto& P = sc.params;
-    const SafeActions safe(P.area_m, P.collision_m, ActionSpace(P).speed_levels(), P.slot_s);
-    const int per_move = std::max(codebook, 1);
-    std::vector<Vec2> next = positions;
-    std::vector<char> mask;
-    std::vector<int> actions;
-    for (std::size_t k = 0; k < agents.size(); ++k) {
-      encode_observation(s, static_cast<int>(k), tok);
-      safe.choices(next, k, mask);
-      const int a = agents[k]->act(tok, greedy, gen, &mask);
-      actions.push_back(a);
-      next[k] = safe.target(next[k], a / per_move);
-    }
-    return actions;
+    return choose_safely(
+        sc, positions,
+        [&](std::size_t k, const std::vector<Vec2>&, const std::vector<char>& mask) {
+          encode_observation(s, static_cast<int>(k), tok);
+          return agents[k]->act(tok, greedy, gen, &mask);
+        },
+        std::max(codebook, 1));
   }
   void save(const fs::path& path, std::int64_t episode, const std::vector<ReplayBuffer>* buffers) {
     torch::serialize::OutputArchive ar;
@@ -150,6 +144,16 @@ struct Team {
     return e.item<std::int64_t>();
   }
 };
+
+/// The planner a TeacherSpec names, as a function of the swarm's positions.
+inline Teacher make_teacher(const TeacherSpec& t, const Scenario& sc) {
+  if (t.planner == "sca") {
+    auto planner = std::make_shared<const ScaPlanner>(sc, t.sca);
+    return [planner](const std::vector<Vec2>& p) { return planner->act(p); };
+  }
+  auto expert = std::make_shared<const HeuristicExpert>(sc);
+  return [expert](const std::vector<Vec2>& p) { return expert->act(p); };
+}
 
 inline std::vector<fs::path> dataset_files(const fs::path& out) {
   std::vector<fs::path> files;

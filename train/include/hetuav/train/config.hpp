@@ -9,10 +9,21 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "hetuav/planning/sca_planner.hpp"
 #include "hetuav/train/llm_expert.hpp"
 #include "hetuav/train/sac.hpp"
 
 namespace hetuav::train {
+
+/// A state-based planner to learn from: the SCA planner (with its options) or the heuristic
+/// expert (whose targets follow from the scenario's fixed start, so for a scenario policy it is a
+/// function of the positions alone).
+struct TeacherSpec {
+  std::string planner = "sca";   ///< sca | heuristic
+  ScaPlannerOptions sca;         ///< the SCA planner's options (planner sca)
+  std::string describe() const;  ///< e.g. "sca(coverage_weight 1, energy_weight_scale 2, ...)"
+  void validate() const;         ///< throws std::invalid_argument naming the bad field
+};
 
 struct TrainConfig {
   std::string preset = "budget";
@@ -41,11 +52,37 @@ struct TrainConfig {
   std::uint64_t adapt_seed_base = 2000;
   int checkpoint_every = 10;  ///< episodes
   SacConfig sac;
+  // dagger (distillation from the student's own states; train/include/hetuav/train/dagger.hpp)
+  TeacherSpec teacher;             ///< dagger.teacher (planner name) and dagger.sca
+  int dagger_iterations = 12;      ///< rounds of rollout, labelling, aggregation and training
+  int dagger_episodes = 24;        ///< rollouts per round
+  double dagger_beta = 0.5;        ///< teacher share of round 1's slots (round 0: the teacher's)
+  double dagger_beta_decay = 0.5;  ///< the share is multiplied by this every further round
+  double dagger_epsilon = 0.1;     ///< per UAV and slot: a uniform allowed move instead
+  double dagger_jitter_m = 30.0;   ///< rollouts start within this radius of the scenario's start
+  int dagger_epochs = 6;           ///< passes over the aggregate per round
+  int dagger_batch = 128;
+  double dagger_lr = 1e-3;
+  /// One actor for every UAV, trained on all their labels (heterogeneity through the self
+  /// token's coverage and capacity); exported as one agent. false: one actor per UAV.
+  bool dagger_shared_actor = false;
+  /// After every round the greedy student flies the scenario on these channel seeds (rewards
+  /// from the configured precoder); the best round is kept as dagger/best.pt. Empty: no
+  /// selection. Keep them apart from the seeds the policies are reported on.
+  std::vector<std::uint64_t> dagger_select_seeds = {600, 601};
+  std::uint64_t dagger_seed_base = 3000;  ///< rollout e of round i draws from base + 1000 i + e
+  // teachers (the stage that measures candidate teachers on their own episodes)
+  std::vector<TeacherSpec> teacher_candidates;            ///< default: see preset_json
+  std::vector<std::uint64_t> teacher_seeds = {500, 501};  ///< channel seeds of those episodes
   // export
   std::string policy_name = "paper-4uav";
   std::string policy_version = "1.0.0";
   void validate() const;
 };
+
+/// A teacher from its JSON form {"teacher": NAME, "sca": {options over the defaults}}; `at` names
+/// it in errors (unknown keys, bad values).
+TeacherSpec teacher_from_json(const nlohmann::json& j, const std::string& at);
 
 /// The named preset's values as JSON.
 nlohmann::json preset_json(const std::string& name);

@@ -2,6 +2,7 @@
 //   dataset[-SHARD].jsonl   expert transitions (replay.hpp documents the format)
 //   llm-log[-SHARD].jsonl   per LLM decision: prompt hash, reasoning, answer, attempts, fallback
 //   distilled.pt, distill.csv         CQL distillation checkpoint and log
+//   dagger/{checkpoint.pt,data.pt,dagger.csv}   DAgger: actors, labelled states, per-round log
 //   <run>/checkpoint.pt, <run>/adapt.csv   online ISAC (run = guided | scratch), resumable
 //   policies/<name>.{json,safetensors}     exported policies
 //   eval/                                  hetuav-sim outputs of the comparison
@@ -20,6 +21,14 @@ namespace hetuav::train {
 void collect(const TrainConfig& c, std::ostream& log, int shard = 0, int shards = 1);
 /// Discrete CQL + SAC actor loss per UAV on every dataset*.jsonl under out.
 void distill(const TrainConfig& c, std::ostream& log);
+/// Every teachers.candidates planner flown greedily from the scenario's start on teachers.seeds
+/// (rewards from the configured precoder) -> out/teachers/summary.{md,json}, the strongest named.
+void measure_teachers(const TrainConfig& c, std::ostream& log);
+/// DAgger from the configured teacher (dagger.teacher) into the team's actors: round 0 labels
+/// the teacher's own rollouts, every later round rolls out the teacher/student mixture, labels
+/// the visited states, aggregates and retrains (masked cross-entropy). Writes
+/// out/dagger/{checkpoint.pt,data.pt,dagger.csv}; resumes from them when they exist.
+void dagger(const TrainConfig& c, std::ostream& log);
 /// Online ISAC: run "guided" starts from distilled.pt, run "scratch" from random networks
 /// (the ISAC-S2DC baseline), "masac" from random networks with one replay buffer shared by all
 /// UAVs (MASAC-S2DC), "isac-coupled" / "masac-coupled" from random networks acting over
@@ -31,10 +40,10 @@ void adapt(const TrainConfig& c, const std::string& run, std::ostream& log);
 std::filesystem::path export_policy(const TrainConfig& c, const std::filesystem::path& checkpoint,
                                     const std::string& name, std::ostream& log);
 /// Episodes of the scenario for `seeds`: every exported policy under out/policies plus the
-/// heuristic expert, hover and random, each into out/eval/<policy> and out/eval/baselines;
-/// then merge_eval.
-/// Greedy episodes of a coupled run's checkpoint (OUT/RUN/checkpoint.pt) on `seeds`, precoding
-/// from the codebook its agents pick -> OUT/eval/RUN/summary.{json,md} (the harness's format).
+/// heuristic expert, the SCA planner, hover and random, each into out/eval/<policy> and
+/// out/eval/baselines; then merge_eval. Greedy episodes of a coupled run's checkpoint
+/// (OUT/RUN/checkpoint.pt) on `seeds`, precoding from the codebook its agents pick ->
+/// OUT/eval/RUN/summary.{json,md} (the harness's format).
 void eval_coupled(const TrainConfig& c, const std::string& run,
                   const std::vector<std::uint64_t>& seeds, std::ostream& log);
 void evaluate(const TrainConfig& c, const std::vector<std::uint64_t>& seeds,
