@@ -11,6 +11,7 @@ add_library(hetuav_train
   src/dagger.cpp
   src/dagger_stage.cpp
   src/teachers.cpp
+  src/agreement_study.cpp
   src/adapt.cpp
   src/export_eval.cpp)
 target_include_directories(hetuav_train PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -29,6 +29,16 @@ int main(int argc, char** argv) {
   auto* c_dagger =
       app.add_subcommand("dagger", "DAgger from a planner teacher -> dagger/checkpoint.pt");
   common(c_dagger);
+  auto* c_study = app.add_subcommand(
+      "agreement", "held-out teacher agreement per feature set and network size -> agreement/");
+  std::string study_data;
+  int study_uav = 0, study_holdout = 0, study_epochs = 20;
+  common(c_study);
+  c_study->add_option("--data", study_data, "a DAgger data file (OUT/dagger/data.pt)")->required();
+  c_study->add_option("--uav", study_uav, "whose labelled states");
+  c_study->add_option("--holdout-from", study_holdout, "first held-out state (earlier: training)")
+      ->required();
+  c_study->add_option("--epochs", study_epochs, "passes over the training states");
   auto* c_adapt = app.add_subcommand("adapt", "online ISAC -> RUN/checkpoint.pt");
   std::string run = "guided";
   common(c_adapt);
@@ -79,6 +89,8 @@ int main(int argc, char** argv) {
       distill(cfg, std::cout);
     } else if (c_teachers->parsed()) {
       measure_teachers(cfg, std::cout);
+    } else if (c_study->parsed()) {
+      agreement_study(cfg, study_data, study_uav, study_holdout, study_epochs, std::cout);
     } else if (c_dagger->parsed()) {
       dagger(cfg, std::cout);
     } else if (c_adapt->parsed()) {

@@ -1,0 +1,128 @@
+// Stage: why imitation stalls. One UAV's labelled DAgger states (dagger/data.pt) split into the
+// earlier rounds (training) and the later ones (held out); fresh actors of several sizes trained
+// on each feature set; held-out top-1 agreement against the majority-move rate.
+#include <iomanip>
+#include <sstream>
+
+#include "stages.hpp"
+
+namespace hetuav::train {
+
+using namespace detail;
+
+namespace {
+
+struct NetSize {
+  std::string name;
+  ActorConfig config;
+};
+
+std::vector<NetSize> net_sizes(int actions) {
+  ActorConfig small;
+  small.d_model = 32;
+  small.heads = 2;
+  small.layers = 1;
+  small.feedforward = 64;
+  small.mlp = {64};
+  ActorConfig paper;  // the paper's actor (the defaults)
+  ActorConfig wide;
+  wide.d_model = 128;
+  wide.layers = 2;
+  wide.feedforward = 256;
+  std::vector<NetSize> v = {{"small (d 32, 1 layer, MLP 64)", small},
+                            {"paper (d 64, 3 layers, MLP 256-256-128)", paper},
+                            {"wide (d 128, 2 layers, MLP 256-256-128)", wide}};
+  for (auto& n : v) n.config.actions = actions;
+  return v;
+}
+
+// The offsets of every other entity in units of the observing UAV's coverage radius instead of
+// the area side: a GT at 1 is on the coverage edge whatever the area.
+ImitationSet coverage_units(ImitationSet d) {
+  const std::size_t per = static_cast<std::size_t>(d.tokens) * kTokenFeatures;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(d.size()); ++i) {
+    float* s = d.x.data() + i * per;
+    const float cov = s[6];
+    if (!(cov > 0.0f)) continue;
+    for (int r = 1; r < d.tokens; ++r) {
+      s[r * kTokenFeatures + 4] /= cov;
+      s[r * kTokenFeatures + 5] /= cov;
+    }
+  }
+  return d;
+}
+
+ImitationSet rows(const ImitationSet& d, int from, int to) {
+  ImitationSet out(d.tokens, d.moves);
+  const std::size_t per = static_cast<std::size_t>(d.tokens) * kTokenFeatures;
+  const auto f = static_cast<std::size_t>(from), t = static_cast<std::size_t>(to);
+  out.x.assign(d.x.begin() + static_cast<std::ptrdiff_t>(f * per),
+               d.x.begin() + static_cast<std::ptrdiff_t>(t * per));
+  out.y.assign(d.y.begin() + static_cast<std::ptrdiff_t>(f),
+               d.y.begin() + static_cast<std::ptrdiff_t>(t));
+  out.mask.assign(
+      d.mask.begin() + static_cast<std::ptrdiff_t>(f * static_cast<std::size_t>(d.moves)),
+      d.mask.begin() + static_cast<std::ptrdiff_t>(t * static_cast<std::size_t>(d.moves)));
+  return out;
+}
+
+double majority_rate(const ImitationSet& d) {
+  std::map<std::int64_t, int> count;
+  int best = 0;
+  for (const auto y : d.y) best = std::max(best, ++count[y]);
+  return d.size() ? static_cast<double>(best) / d.size() : 0.0;
+}
+
+}  // namespace
+
+void agreement_study(const TrainConfig& c, const fs::path& data_file, int uav, int holdout_from,
+                     int epochs, std::ostream& log) {
+  set_threads(c);
+  const Scenario sc = load_scenario(c);
+  torch::serialize::InputArchive ar;
+  ar.load_from(data_file.string());
+  torch::serialize::InputArchive sub;
+  ar.read("uav" + std::to_string(uav), sub);
+  ImitationSet all;
+  all.load(sub);
+  if (holdout_from <= 0 || holdout_from >= all.size())
+    throw std::invalid_argument("agreement: --holdout-from must be in 1.." +
+                                std::to_string(all.size() - 1));
+  const std::vector<std::pair<std::string, ImitationSet>> features = {
+      {"v1 (offsets / D)", all}, {"offsets / own coverage radius", coverage_units(all)}};
+  std::ostringstream md;
+  const ImitationSet held = rows(all, holdout_from, all.size());
+  md << "UAV " << uav << ": " << holdout_from << " training states, " << held.size()
+     << " held out (later rounds), " << epochs << " epochs, batch " << c.dagger_batch << ", Adam "
+     << c.dagger_lr << "; majority-move rate of the held-out states " << std::setprecision(3)
+     << majority_rate(held) << "\n\n"
+     << "| features | network | training agreement | held-out agreement | s |\n"
+     << "|---|---|---|---|---|\n";
+  Progress progress;
+  for (const auto& [fname, set] : features) {
+    const ImitationSet train_set = rows(set, 0, holdout_from);
+    const ImitationSet held_set = rows(set, holdout_from, set.size());
+    for (const auto& net : net_sizes(all.moves)) {
+      progress.show("agreement: " + fname + ", " + net.name);
+      torch::manual_seed(c.seed);
+      TokenNet actor(net.config);
+      torch::optim::Adam opt(actor->parameters(), torch::optim::AdamOptions(c.dagger_lr));
+      std::mt19937_64 rng(c.seed);
+      const auto t = Clock::now();
+      const ImitationStats st =
+          imitation_epochs(actor, opt, train_set, epochs, c.dagger_batch, rng, c.sac.grad_clip);
+      const double held_agree = imitation_agreement(actor, held_set);
+      md << "| " << fname << " | " << net.name << " | " << std::fixed << std::setprecision(3)
+         << imitation_agreement(actor, train_set) << " | " << held_agree << " | "
+         << std::setprecision(0) << secs_since(t) << " |\n";
+      (void)st;
+      log << "agreement: " << fname << ", " << net.name << ": held out " << held_agree << "\n";
+    }
+  }
+  const fs::path dir = fs::path(c.out) / "agreement";
+  fs::create_directories(dir);
+  std::ofstream(dir / ("uav" + std::to_string(uav) + ".md")) << md.str();
+  log << md.str();
+}
+
+}  // namespace hetuav::train
