@@ -276,13 +276,13 @@ TEST(Dagger, StageResumesAndExports) {
   const fs::path manifest =
       export_policy(load_config(file), out / "dagger" / "checkpoint.pt", "dagger-test", log);
   // The agreement study on the labelled states: six rows (two feature sets x three sizes).
-  agreement_study(load_config(file), out / "dagger" / "data.pt", 1, 80, 1, log);
-  std::ifstream study(out / "agreement" / "uav1.md");
+  agreement_study(load_config(file), out / "dagger" / "data.pt", 1, 80, 1, {}, log);
+  std::ifstream study(out / "agreement" / "uav1-1epochs.md");
   int table_rows = 0;
   for (std::string l; std::getline(study, l);)
     table_rows += l.rfind("| v1", 0) == 0 || l.rfind("| offsets", 0) == 0;
   EXPECT_EQ(table_rows, 6);
-  EXPECT_THROW(agreement_study(load_config(file), out / "dagger" / "data.pt", 1, 500, 1, log),
+  EXPECT_THROW(agreement_study(load_config(file), out / "dagger" / "data.pt", 1, 500, 1, {}, log),
                std::invalid_argument);
   // A shared actor exports as one agent driving every UAV.
   const auto policy = api::load_policy(manifest);

@@ -76,7 +76,13 @@ double majority_rate(const ImitationSet& d) {
 }  // namespace
 
 void agreement_study(const TrainConfig& c, const fs::path& data_file, int uav, int holdout_from,
-                     int epochs, std::ostream& log) {
+                     int epochs, const std::vector<std::string>& sizes, std::ostream& log) {
+  auto wanted = [&](const std::string& name) {
+    if (sizes.empty()) return true;
+    for (const auto& s : sizes)
+      if (name.rfind(s + " ", 0) == 0) return true;
+    return false;
+  };
   set_threads(c);
   const Scenario sc = load_scenario(c);
   torch::serialize::InputArchive ar;
@@ -103,6 +109,7 @@ void agreement_study(const TrainConfig& c, const fs::path& data_file, int uav, i
     const ImitationSet train_set = rows(set, 0, holdout_from);
     const ImitationSet held_set = rows(set, holdout_from, set.size());
     for (const auto& net : net_sizes(all.moves)) {
+      if (!wanted(net.name)) continue;
       progress.show("agreement: " + fname + ", " + net.name);
       torch::manual_seed(c.seed);
       TokenNet actor(net.config);
@@ -121,7 +128,8 @@ void agreement_study(const TrainConfig& c, const fs::path& data_file, int uav, i
   }
   const fs::path dir = fs::path(c.out) / "agreement";
   fs::create_directories(dir);
-  std::ofstream(dir / ("uav" + std::to_string(uav) + ".md")) << md.str();
+  std::ofstream(dir / ("uav" + std::to_string(uav) + "-" + std::to_string(epochs) + "epochs.md"))
+      << md.str();
   log << md.str();
 }
 

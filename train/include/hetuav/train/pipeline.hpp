@@ -32,9 +32,11 @@ void dagger(const TrainConfig& c, std::ostream& log);
 /// Why imitation stalls: UAV `uav`'s labelled states of a DAgger data file, the first
 /// `holdout_from` for training and the rest (later rounds) held out; fresh actors of three sizes
 /// on two feature sets (v1; offsets in units of the UAV's coverage radius), `epochs` passes each
-/// -> held-out top-1 agreement against the majority-move rate, out/agreement/uavK.md.
+/// -> held-out top-1 agreement against the majority-move rate, out/agreement/uavK-Eepochs.md.
+/// `sizes` (small, paper, wide) limits the networks; empty: all three.
 void agreement_study(const TrainConfig& c, const std::filesystem::path& data_file, int uav,
-                     int holdout_from, int epochs, std::ostream& log);
+                     int holdout_from, int epochs, const std::vector<std::string>& sizes,
+                     std::ostream& log);
 /// Online ISAC: run "guided" starts from distilled.pt, run "scratch" from random networks
 /// (the ISAC-S2DC baseline), "masac" from random networks with one replay buffer shared by all
 /// UAVs (MASAC-S2DC), "isac-coupled" / "masac-coupled" from random networks acting over
