@@ -221,7 +221,7 @@ def dagger(dirs, out, refs):
         ax.set_xlabel("DAgger round")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle("DAgger from the SCA planner: reward and agreement per round")
+    fig.suptitle("DAgger: the greedy student's reward and its agreement with the teacher per round")
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)
@@ -240,8 +240,14 @@ def main():
     out = a.out or a.dirs[0]
     os.makedirs(out, exist_ok=True)
     if a.kind == "dagger":
-        p = os.path.join(a.out or ".", "dagger.png")
-        refs = [(r.rsplit("=", 1)[0], float(r.rsplit("=", 1)[1])) for r in a.ref]
+        p = os.path.join(out, "dagger.png")
+        refs = []
+        for r in a.ref:
+            label, _, value = r.rpartition("=")
+            try:
+                refs.append((label, float(value)))
+            except ValueError:
+                ap.error(f"--ref {r!r}: expected LABEL=NUMBER")
         dagger(a.dirs, p, refs)
         print(p)
         return

@@ -2,6 +2,7 @@
 // rollouts, aggregation and its file round trip, the masked cross-entropy by hand, and a small
 // learning check that fails if labels, masks or the loss are wrong.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -121,7 +122,8 @@ TEST(Dagger, LabelsAreTheTeachersMovesAndTheSafeChoicesAtTheVisitedStates) {
   EXPECT_EQ(all.size(), 24);
   torch::serialize::OutputArchive out;
   all.save(out);
-  const fs::path f = fs::temp_directory_path() / "hetuav_dagger_set.pt";
+  const fs::path f =
+      fs::temp_directory_path() / ("hetuav_dagger_set_" + std::to_string(::getpid()) + ".pt");
   out.save_to(f.string());
   torch::serialize::InputArchive in;
   in.load_from(f.string());
@@ -145,6 +147,7 @@ TEST(Dagger, ATeacherMoveOutsideTheSafeChoicesIsRefused) {
   moves[2] = space.encode(2, Direction::kMinusX);
   auto data = sets_for(sc);
   EXPECT_THROW(label_state(sc, pos, moves, data), std::invalid_argument);
+  for (const auto& d : data) EXPECT_EQ(d.size(), 0);  // nothing added: the sets stay aligned
 }
 
 TEST(Dagger, JitteredStartsStayInTheAreaAndApart) {
@@ -242,7 +245,8 @@ TEST(Dagger, StageResumesAndExports) {
   // The stage on tiny networks with the heuristic teacher: two rounds, then a third resumed from
   // the checkpoint and the labelled states; the checkpoint exports as a policy that loads.
   torch::set_num_threads(1);
-  const fs::path out = fs::temp_directory_path() / "hetuav_dagger_stage";
+  const fs::path out =
+      fs::temp_directory_path() / ("hetuav_dagger_stage_" + std::to_string(::getpid()));
   fs::remove_all(out);
   nlohmann::json tiny = {
       {"d_model", 16}, {"heads", 2}, {"layers", 1}, {"feedforward", 32}, {"mlp", {32}}};
@@ -262,6 +266,11 @@ TEST(Dagger, StageResumesAndExports) {
   dagger(load_config(file), log);
   EXPECT_NE(log.str().find("resuming at round 2 with 80 labelled states"), std::string::npos)
       << log.str();
+  // Another teacher for the same run is refused.
+  nlohmann::json other = file;
+  other["dagger"]["teacher"] = "sca";
+  other["dagger"]["iterations"] = 4;
+  EXPECT_THROW(dagger(load_config(other), log), std::runtime_error);
   std::ifstream csv(out / "dagger" / "dagger.csv");
   int lines = 0;
   for (std::string l; std::getline(csv, l);) ++lines;

@@ -88,12 +88,15 @@ void agreement_study(const TrainConfig& c, const fs::path& data_file, int uav, i
   torch::serialize::InputArchive ar;
   ar.load_from(data_file.string());
   torch::serialize::InputArchive sub;
-  ar.read("uav" + std::to_string(uav), sub);
+  if (uav < 0 || !ar.try_read("uav" + std::to_string(uav), sub))
+    throw std::invalid_argument("agreement: " + data_file.string() + " has no UAV " +
+                                std::to_string(uav));
   ImitationSet all;
   all.load(sub);
-  if (holdout_from <= 0 || holdout_from >= all.size())
-    throw std::invalid_argument("agreement: --holdout-from must be in 1.." +
-                                std::to_string(all.size() - 1));
+  if (all.size() < 2 || holdout_from <= 0 || holdout_from >= all.size())
+    throw std::invalid_argument("agreement: --holdout-from must be in 1..size - 1 (UAV " +
+                                std::to_string(uav) + " has " + std::to_string(all.size()) +
+                                " labelled states)");
   const std::vector<std::pair<std::string, ImitationSet>> features = {
       {"v1 (offsets / D)", all}, {"offsets / own coverage radius", coverage_units(all)}};
   std::ostringstream md;

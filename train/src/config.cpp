@@ -41,19 +41,19 @@ void check_known_keys(const json& file, const json& known, const std::string& at
   }
 }
 
+}  // namespace
+
 json teacher_json(const TeacherSpec& t) {
   json j = {{"teacher", t.planner}};
   if (t.planner == "sca") j["sca"] = t.sca;
   return j;
 }
 
-json candidates_json(const TrainConfig& c) {
+static json candidates_json(const TrainConfig& c) {
   json a = json::array();
   for (const auto& t : c.teacher_candidates) a.push_back(teacher_json(t));
   return a;
 }
-
-}  // namespace
 
 // Arrays are not merged key by key, so a candidate's keys are checked here.
 TeacherSpec teacher_from_json(const json& j, const std::string& at) {
@@ -257,7 +257,8 @@ void TrainConfig::validate() const {
   }
   require(!teacher_seeds.empty(), "teachers.seeds is empty");
   require(dagger_iterations >= 0, "dagger.iterations must be >= 0");
-  require(dagger_episodes >= 1, "dagger.episodes must be >= 1");
+  // Rollout e of round i draws from seed_base + 1000 i + e: more would reuse the next round's.
+  require(dagger_episodes >= 1 && dagger_episodes <= 1000, "dagger.episodes must be in 1..1000");
   require(dagger_beta >= 0.0 && dagger_beta <= 1.0, "dagger.beta must be in [0, 1]");
   require(dagger_beta_decay >= 0.0 && dagger_beta_decay <= 1.0,
           "dagger.beta_decay must be in [0, 1]");

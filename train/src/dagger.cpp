@@ -90,6 +90,9 @@ void label_state(const Scenario& sc, const std::vector<Vec2>& positions,
     throw std::invalid_argument("label_state: one teacher move and one set per UAV expected");
   const SwarmState s = swarm_state(sc, positions);
   TokenMatrix tok;
+  // Every UAV's row is checked before any is added, so the sets stay aligned state by state.
+  std::vector<ImitationSet> rows;
+  for (const auto& d : data) rows.emplace_back(d.tokens, d.moves);
   (void)choose_safely(
       sc, positions, [&](std::size_t j, const std::vector<Vec2>&, const std::vector<char>& mask) {
         const int move = teacher_moves[j];
@@ -97,7 +100,7 @@ void label_state(const Scenario& sc, const std::vector<Vec2>& positions,
             !mask[static_cast<std::size_t>(move)])
           throw std::invalid_argument("label_state: the teacher's move of UAV " +
                                       std::to_string(j) + " is not among its safe choices");
-        ImitationSet& d = data[j];
+        ImitationSet& d = rows[j];
         encode_observation(s, static_cast<int>(j), tok);
         if (tok.rows() != d.tokens || static_cast<int>(mask.size()) != d.moves)
           throw std::invalid_argument("label_state: the set's shape is not the scenario's");
@@ -106,6 +109,7 @@ void label_state(const Scenario& sc, const std::vector<Vec2>& positions,
         d.mask.insert(d.mask.end(), mask.begin(), mask.end());
         return move;
       });
+  for (std::size_t k = 0; k < K; ++k) data[k].append(rows[k]);
 }
 
 std::vector<Vec2> jittered_starts(const Scenario& sc, double radius_m, std::uint64_t seed) {

@@ -19,10 +19,13 @@ TeacherSpec resolve_teacher(const TrainConfig& c) {
   const auto rows = nlohmann::json::parse(in);
   const nlohmann::json* best = nullptr;
   for (const auto& r : rows)
-    if (!best || r.at("mean_reward").get<double>() > best->at("mean_reward").get<double>())
+    if (r.at("mean_reward").is_number() &&
+        (!best || r.at("mean_reward").get<double>() > best->at("mean_reward").get<double>()))
       best = &r;
   if (!best) throw std::runtime_error("dagger: " + f.string() + " lists no teacher");
-  return teacher_from_json(best->at("spec"), f.string());
+  const TeacherSpec spec = teacher_from_json(best->at("spec"), f.string());
+  spec.validate();
+  return spec;
 }
 
 /// The team's greedy choice among the allowed moves (the student of the rollouts).
@@ -56,8 +59,17 @@ double mean_agreement(Team& team, const std::vector<ImitationSet>& sets) {
   return a;
 }
 
-void save_data(const fs::path& path, const std::vector<ImitationSet>& data) {
+// Written through a temporary file and a rename, like the checkpoints.
+void write_json(const fs::path& path, const nlohmann::json& j) {
+  const fs::path tmp = path.string() + ".tmp";
+  std::ofstream(tmp) << j.dump() << "\n";
+  fs::rename(tmp, path);
+}
+
+// The labelled states with the number of rounds they hold (checked against the checkpoint's).
+void save_data(const fs::path& path, const std::vector<ImitationSet>& data, int rounds) {
   torch::serialize::OutputArchive ar;
+  ar.write("rounds", torch::tensor(static_cast<std::int64_t>(rounds)));
   for (std::size_t k = 0; k < data.size(); ++k) {
     torch::serialize::OutputArchive sub;
     data[k].save(sub);
@@ -68,9 +80,11 @@ void save_data(const fs::path& path, const std::vector<ImitationSet>& data) {
   fs::rename(tmp, path);
 }
 
-void load_data(const fs::path& path, std::vector<ImitationSet>& data) {
+int load_data(const fs::path& path, std::vector<ImitationSet>& data) {
   torch::serialize::InputArchive ar;
   ar.load_from(path.string());
+  torch::Tensor rounds;
+  ar.read("rounds", rounds);
   for (std::size_t k = 0; k < data.size(); ++k) {
     torch::serialize::InputArchive sub;
     ar.read("uav" + std::to_string(k), sub);
@@ -79,6 +93,41 @@ void load_data(const fs::path& path, std::vector<ImitationSet>& data) {
     if (data[k].tokens != shape.tokens || data[k].moves != shape.moves)
       throw std::runtime_error(path.string() + ": labelled states of another scenario");
   }
+  return static_cast<int>(rounds.item<std::int64_t>());
+}
+
+// Resumes team and labelled states from the run's files; throws when they disagree (a run
+// stopped between writing them). Returns the next round.
+int resume_run(const fs::path& dir, Team& team, std::vector<ImitationSet>& data) {
+  const int start = static_cast<int>(team.load(dir / "checkpoint.pt", nullptr));
+  const int held = load_data(dir / "data.pt", data);
+  if (held != start)
+    throw std::runtime_error(dir.string() + ": data.pt holds " + std::to_string(held) +
+                             " rounds, checkpoint.pt " + std::to_string(start) +
+                             " (stopped while saving): remove the directory to start again");
+  return start;
+}
+
+// The selected round so far: best.json when best.pt holds that round, else none.
+std::optional<nlohmann::json> resume_best(const fs::path& dir, const TrainConfig& c, int K) {
+  std::ifstream b(dir / "best.json");
+  if (!b || !fs::exists(dir / "best.pt")) return std::nullopt;
+  const auto best = nlohmann::json::parse(b);
+  Team held(c.sac, K);
+  if (held.load(dir / "best.pt", nullptr) != best.at("round").get<int>() + 1) return std::nullopt;
+  return best;
+}
+
+// The teacher is fixed for a run: its full form is kept and a resume with another is refused.
+void keep_teacher(const fs::path& dir, const TeacherSpec& spec, bool resume) {
+  const nlohmann::json mine = {{"teacher", spec.describe()}, {"spec", teacher_json(spec)}};
+  if (std::ifstream in(dir / "teacher.json"); resume && in) {
+    const auto kept = nlohmann::json::parse(in);
+    if (kept.value("spec", nlohmann::json()) != mine["spec"])
+      throw std::runtime_error("dagger: this run learned from " + kept.value("teacher", "?") +
+                               ", the configuration names " + spec.describe());
+  }
+  write_json(dir / "teacher.json", mine);
 }
 
 // The greedy team's mean episode reward on the selection seeds (0 when there are none).
@@ -169,17 +218,20 @@ void dagger(const TrainConfig& c, std::ostream& log) {
   const int K = static_cast<int>(sc.uavs.size());
   const fs::path dir = fs::path(c.out) / "dagger";
   fs::create_directories(dir);
-  const fs::path ckpt = dir / "checkpoint.pt", data_file = dir / "data.pt";
   Team team(c.sac, K);
   std::vector<ImitationSet> data = empty_sets(sc);
   int start = 0;
-  const bool resume = fs::exists(ckpt) && fs::exists(data_file);
+  const bool resume = fs::exists(dir / "checkpoint.pt") && fs::exists(dir / "data.pt");
   if (resume) {
-    start = static_cast<int>(team.load(ckpt, nullptr));
-    load_data(data_file, data);
+    start = resume_run(dir, team, data);
     log << "dagger: resuming at round " << start << " with " << data[0].size()
         << " labelled states per UAV\n";
+  } else {
+    // A fresh run: nothing of an earlier run in this directory may be taken for its own.
+    for (const char* f : {"checkpoint.pt", "data.pt", "best.pt", "best.json", "teacher.json"})
+      fs::remove(dir / f);
   }
+  // Optimisers start afresh on a resume (the networks and the labelled states are restored).
   std::vector<std::unique_ptr<torch::optim::Adam>> opts;
   for (auto& a : team.agents)
     opts.push_back(std::make_unique<torch::optim::Adam>(a->actor()->parameters(),
@@ -187,38 +239,37 @@ void dagger(const TrainConfig& c, std::ostream& log) {
   const TeacherSpec spec = resolve_teacher(c);
   const Teacher teacher = make_teacher(spec, sc);
   log << "dagger: teacher " << spec.describe() << "\n";
-  std::ofstream(dir / "teacher.json")
-      << nlohmann::json{{"teacher", spec.describe()}}.dump() << "\n";
+  keep_teacher(dir, spec, resume);
   std::ofstream csv(dir / "dagger.csv", resume ? std::ios::app : std::ios::trunc);
   if (!resume)
     csv << "round,beta,new_states,states,on_policy_agreement,train_loss,train_agreement,"
            "greedy_agreement,reward,teacher_s,train_s\n";
-  std::optional<nlohmann::json> best;  // the selected round so far
-  if (std::ifstream b(dir / "best.json"); resume && b) best = nlohmann::json::parse(b);
-  std::mt19937_64 rng(c.seed * 15485863 + static_cast<std::uint64_t>(start));
+  std::optional<nlohmann::json> best = resume ? resume_best(dir, c, K) : std::nullopt;
   Progress progress;
   const auto t0 = Clock::now();
   for (int round = start; round < c.dagger_iterations; ++round) {
+    std::mt19937_64 rng(c.seed * 15485863 + static_cast<std::uint64_t>(round));  // batch order
     const Round r = play_round(c, sc, teacher, team, opts, data, round, rng, progress);
-    csv << round << "," << r.beta << "," << r.new_states << "," << data[0].size() << ","
-        << r.on_policy_agreement << "," << r.train.loss << "," << r.train.agreement << ","
-        << r.greedy_agreement << "," << r.reward << "," << r.teacher_s << "," << r.train_s << "\n";
-    csv.flush();
-    team.save(ckpt, round + 1, nullptr);
-    save_data(data_file, data);
+    // Labelled states, then networks (a resume checks that they agree), then the selection.
+    save_data(dir / "data.pt", data, round + 1);
+    team.save(dir / "checkpoint.pt", round + 1, nullptr);
     if (!c.dagger_select_seeds.empty() && (!best || r.reward > best->at("reward").get<double>())) {
       team.save(dir / "best.pt", round + 1, nullptr);
       best =
           nlohmann::json{{"round", round}, {"reward", r.reward}, {"seeds", c.dagger_select_seeds}};
-      std::ofstream(dir / "best.json") << best->dump() << "\n";
+      write_json(dir / "best.json", *best);
     }
+    csv << round << "," << r.beta << "," << r.new_states << "," << data[0].size() << ","
+        << r.on_policy_agreement << "," << r.train.loss << "," << r.train.agreement << ","
+        << r.greedy_agreement << "," << r.reward << "," << r.teacher_s << "," << r.train_s << "\n";
+    csv.flush();
     log << "dagger: round " << round << " beta " << r.beta << ", " << data[0].size()
         << " states per UAV; agreement on the new states before training " << r.on_policy_agreement
         << ", in training " << r.train.agreement << ", along the greedy path " << r.greedy_agreement
         << "; greedy reward " << r.reward << "; loss " << r.train.loss << "; " << r.teacher_s
         << " s rollouts, " << r.train_s << " s training (" << secs_since(t0) << " s)\n";
   }
-  if (!fs::exists(ckpt)) team.save(ckpt, start, nullptr);
+  if (!fs::exists(dir / "checkpoint.pt")) team.save(dir / "checkpoint.pt", start, nullptr);
 }
 
 }  // namespace hetuav::train

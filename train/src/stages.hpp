@@ -151,6 +151,8 @@ inline Teacher make_teacher(const TeacherSpec& t, const Scenario& sc) {
     auto planner = std::make_shared<const ScaPlanner>(sc, t.sca);
     return [planner](const std::vector<Vec2>& p) { return planner->act(p); };
   }
+  if (t.planner != "heuristic")
+    throw std::invalid_argument("teacher '" + t.planner + "' is not a planner (sca, heuristic)");
   auto expert = std::make_shared<const HeuristicExpert>(sc);
   return [expert](const std::vector<Vec2>& p) { return expert->act(p); };
 }

@@ -83,6 +83,8 @@ struct TrainConfig {
 /// A teacher from its JSON form {"teacher": NAME, "sca": {options over the defaults}}; `at` names
 /// it in errors (unknown keys, bad values).
 TeacherSpec teacher_from_json(const nlohmann::json& j, const std::string& at);
+/// The JSON form teacher_from_json reads.
+nlohmann::json teacher_json(const TeacherSpec& t);
 
 /// The named preset's values as JSON.
 nlohmann::json preset_json(const std::string& name);

@@ -56,7 +56,8 @@ struct ImitationSet {
 
 /// Labels one state: appends to data[k], for every UAV k, its observation at `positions`, the
 /// teacher's move teacher_moves[k] and its safe choices (the UAVs before k at the teacher's next
-/// positions). Throws std::invalid_argument when the teacher's move is not among the choices.
+/// positions). Throws std::invalid_argument when the teacher's move is not among the choices
+/// (then nothing is added).
 void label_state(const Scenario& sc, const std::vector<Vec2>& positions,
                  const std::vector<int>& teacher_moves, std::vector<ImitationSet>& data);
 
@@ -75,8 +76,8 @@ struct RolloutOptions {
 int rollout_and_label(const Scenario& sc, const Teacher& teacher, const Chooser& student,
                       const RolloutOptions& options, std::vector<ImitationSet>& data);
 
-/// Start positions within `radius_m` of the scenario's (uniform in the disc, in the area, no pair
-/// closer than d_c; the scenario's own when 200 draws fail).
+/// Start positions within `radius_m` of the scenario's (uniform in the disc, then clamped into the
+/// area; no pair closer than d_c; the scenario's own when 200 draws fail).
 std::vector<Vec2> jittered_starts(const Scenario& sc, double radius_m, std::uint64_t seed);
 
 struct ImitationStats {
