@@ -184,9 +184,7 @@ class Env {
   // Each UAV's admissible actions for the next slot, given the others' current positions.
   // (int8, as Gymnasium's Discrete.sample(mask=...) takes it.)
   std::vector<py::array_t<std::int8_t>> masks() const {
-    const auto& P = sc_.params;
-    const hetuav::SafeActions safe(P.area_m, P.collision_m, env_->action_space().speed_levels(),
-                                   P.slot_s);
+    const auto safe = hetuav::SafeActions::for_model(sc_.params);
     std::vector<py::array_t<std::int8_t>> out;
     std::vector<char> mask;
     for (int k = 0; k < uavs(); ++k) {

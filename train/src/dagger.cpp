@@ -7,17 +7,11 @@
 #include <stdexcept>
 
 #include "hetuav/model/random.hpp"
-#include "hetuav/policy/actions.hpp"
 #include "hetuav/policy/safe_actions.hpp"
 
 namespace hetuav::train {
 
 namespace {
-
-SafeActions safe_actions(const Scenario& sc) {
-  const auto& P = sc.params;
-  return SafeActions(P.area_m, P.collision_m, ActionSpace(P).speed_levels(), P.slot_s);
-}
 
 torch::Tensor as_tensor(const std::vector<float>& v, std::vector<std::int64_t> shape) {
   return torch::from_blob(const_cast<float*>(v.data()), shape, torch::kFloat32).clone();
@@ -29,7 +23,7 @@ std::vector<int> choose_safely(const Scenario& sc, const std::vector<Vec2>& posi
                                const Chooser& choose, int per_move) {
   if (positions.size() != sc.uavs.size())
     throw std::invalid_argument("choose_safely: one position per UAV expected");
-  const SafeActions safe = safe_actions(sc);
+  const SafeActions safe = SafeActions::for_model(sc.params);
   std::vector<Vec2> next = positions;
   std::vector<char> mask;
   std::vector<int> actions;
@@ -137,7 +131,7 @@ std::vector<Vec2> jittered_starts(const Scenario& sc, double radius_m, std::uint
 
 int rollout_and_label(const Scenario& sc, const Teacher& teacher, const Chooser& student,
                       const RolloutOptions& o, std::vector<ImitationSet>& data) {
-  const SafeActions safe = safe_actions(sc);
+  const SafeActions safe = SafeActions::for_model(sc.params);
   std::vector<Vec2> pos = jittered_starts(sc, o.start_jitter_m, o.seed);
   const int slots = o.slots > 0 ? o.slots : sc.params.slots;
   int labelled = 0;
@@ -163,11 +157,25 @@ int rollout_and_label(const Scenario& sc, const Teacher& teacher, const Chooser&
   return labelled;
 }
 
+namespace {
+
+// The disallowed moves' logits replaced by a large negative value rather than -inf: the softmax of
+// a row stays defined whatever it holds.
+torch::Tensor masked_logits(const torch::Tensor& logits, const torch::Tensor& allowed) {
+  return logits.masked_fill(allowed.logical_not(), -1e9);
+}
+
+// How many rows' best allowed move is the label.
+double agreeing(const torch::Tensor& logits, const torch::Tensor& labels,
+                const torch::Tensor& allowed) {
+  return masked_logits(logits, allowed).argmax(1).eq(labels).sum().item<double>();
+}
+
+}  // namespace
+
 torch::Tensor masked_cross_entropy(const torch::Tensor& logits, const torch::Tensor& labels,
                                    const torch::Tensor& allowed) {
-  // A large negative logit rather than -inf: the softmax of a row stays defined whatever it holds.
-  const auto masked = logits.masked_fill(allowed.logical_not(), -1e9);
-  return torch::nn::functional::cross_entropy(masked, labels);
+  return torch::nn::functional::cross_entropy(masked_logits(logits, allowed), labels);
 }
 
 namespace {
@@ -223,8 +231,7 @@ ImitationStats imitation_epochs(TokenNet& actor, torch::optim::Optimizer& opt,
       loss_sum += loss.item<double>();
       ++batches;
       torch::NoGradGuard ng;
-      agree +=
-          logits.masked_fill(b.mask.logical_not(), -1e9).argmax(1).eq(b.y).sum().item<double>();
+      agree += agreeing(logits, b.y, b.mask);
       seen += static_cast<std::int64_t>(rows.size());
     }
   }
@@ -243,12 +250,7 @@ double imitation_agreement(TokenNet& actor, const ImitationSet& d) {
     rows.resize(static_cast<std::size_t>(std::min(256, d.size() - i)));
     std::iota(rows.begin(), rows.end(), i);
     const BatchTensors b = gather(d, rows);
-    agree += actor->forward(b.x)
-                 .masked_fill(b.mask.logical_not(), -1e9)
-                 .argmax(1)
-                 .eq(b.y)
-                 .sum()
-                 .item<double>();
+    agree += agreeing(actor->forward(b.x), b.y, b.mask);
   }
   return agree / d.size();
 }

@@ -83,7 +83,7 @@ void measure_teachers(const TrainConfig& c, std::ostream& log) {
     md << " | " << s.secrecy << " | " << std::setprecision(0) << s.energy << " | " << s.out_of_area
        << " | " << s.collisions << " | " << std::setprecision(1) << s.ms_per_decision << " |\n";
     js.push_back({{"teacher", s.name},
-                  {"spec", to_json(c)["teachers"]["candidates"][i]},
+                  {"spec", teacher_json(c.teacher_candidates[i])},
                   {"mean_reward", s.mean()},
                   {"rewards", s.rewards},
                   {"cumulative_secrecy", s.secrecy},

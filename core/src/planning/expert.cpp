@@ -96,7 +96,7 @@ std::vector<int> HeuristicExpert::act(const std::vector<Vec2>& positions) const 
                                 std::to_string(K) + " UAVs");
   const double step_scale = P.v_max_mps * P.slot_s;
   // The moves are the safe ones (policy/safe_actions.hpp), the UAVs deciding in index order.
-  const SafeActions safe(P.area_m, P.collision_m, space_.speed_levels(), P.slot_s);
+  const SafeActions safe = SafeActions::for_model(P);
   std::vector<char> mask;
   std::vector<Vec2> next = positions;  // decided UAVs hold their next position
   std::vector<int> out(K, space_.encode(0, Direction::kStill));

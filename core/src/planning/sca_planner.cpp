@@ -356,7 +356,7 @@ ScaPlan ScaPlanner::plan(const std::vector<Vec2>& positions) const {
   // Rounding: UAVs in index order take the action landing nearest their SCA position among the
   // safe ones (policy/safe_actions.hpp: no move that leaves the area, none within d_c).
   out.actions.assign(K, space_.encode(0, Direction::kStill));
-  const SafeActions safe(P.area_m, P.collision_m, space_.speed_levels(), P.slot_s);
+  const SafeActions safe = SafeActions::for_model(P);
   std::vector<char> mask;
   std::vector<Vec2> next_pos = positions;
   for (std::size_t k = 0; k < K; ++k) {

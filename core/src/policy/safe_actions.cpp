@@ -24,6 +24,10 @@ SafeActions::SafeActions(double area_m, double collision_m, std::vector<double> 
   if (speeds_.empty()) throw std::invalid_argument("safe actions: no speed level");
 }
 
+SafeActions SafeActions::for_model(const ModelParams& P) {
+  return SafeActions(P.area_m, P.collision_m, ActionSpace(P).speed_levels(), P.slot_s);
+}
+
 Vec2 SafeActions::target(const Vec2& p, int move) const {
   const auto dir = static_cast<Direction>(move % kDirections);
   const double speed =

@@ -19,6 +19,8 @@ class SafeActions {
   /// non-positive area, a negative d_c or slot, or no speed level.
   SafeActions(double area_m, double collision_m, std::vector<double> speed_levels_mps,
               double slot_s = 1.0);
+  /// The rule of a model: its area, d_c, slot and the action space's speed levels.
+  static SafeActions for_model(const ModelParams& params);
 
   int moves() const { return static_cast<int>(speeds_.size()) * 5; }
   /// Where move m takes a UAV at p in one slot (not clipped).
