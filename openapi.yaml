@@ -110,7 +110,7 @@ paths:
                   policy: paper-4uav
                   area_m: 400
                   uavs:
-                    - {position_m: [175, 175, 100], coverage_m: 50, capacity: 5}
+                    - {position_m: [175, 175, 100], coverage_m: 50, capacity: 5, previous_action: 8}
                     - {position_m: [225, 225, 100], coverage_m: 75, capacity: 7}
                     - {position_m: [175, 225, 100], coverage_m: 25, capacity: 3}
                     - {position_m: [225, 175, 100], coverage_m: 50, capacity: 5}
@@ -517,6 +517,15 @@ components:
         position_m: {$ref: '#/components/schemas/Position'}
         coverage_m: {type: number, minimum: 0}
         capacity: {type: integer, minimum: 0}
+        previous_action:
+          type: integer
+          minimum: 0
+          description: >-
+            The movement this UAV made in the previous slot (the last response's `action`,
+            speed_level * 5 + direction, within the policy's action_encoding; outside it: 400 at
+            this member). Absent: it hovered or just started. Policies whose observation layout
+            is hetuav-tokens-v2 read it as the UAV's previous velocity; hetuav-tokens-v1 policies
+            ignore it.
     PlanRequest:
       type: object
       required: [policy, area_m, uavs]
@@ -621,7 +630,18 @@ components:
               type: array
               items: {type: string}
               description: coupled policies only (see PlanResponse precoding)
-        observation: {type: object}
+        observation:
+          type: object
+          required: [layout]
+          properties:
+            features: {type: integer, description: columns per token (8 in v1, 15 in v2)}
+            layout:
+              type: string
+              enum: [hetuav-tokens-v1, hetuav-tokens-v2]
+              description: >-
+                The entity-token layout the actors read (docs/model.md section 10.4). v2 adds
+                offsets in units of the UAV's own coverage radius, the UAVs' previous
+                velocities (PlanUav previous_action) and each GT's claim and coverage flags.
         agents: {type: integer, minimum: 1}
         uav_agent: {type: array, items: {type: integer, minimum: 0}, description: agent driving UAV k}
         scenario: {type: string}

@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
       std::vector<double> ms;
       for (int r = 0; r < reps + 20; ++r) {
         const auto t0 = std::chrono::steady_clock::now();
-        swarm_probabilities(s, weights, probs, pool);
+        swarm_probabilities(s, weights, probs, {}, pool);
         sink += probs[0][0];
         const double t =
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)

@@ -112,9 +112,10 @@ add_test(NAME container.build_and_run
 set_tests_properties(container.build_and_run PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1800)
 
 # Inference allocates nothing after warm-up (EIGEN_RUNTIME_NO_MALLOC on its own build of the
-# actor and the observation encoder, assertions on).
+# actor and the observation encoder with what it calls, assertions on).
 add_executable(nomalloc_tests nomalloc/test_no_malloc.cpp
   ${PROJECT_SOURCE_DIR}/core/src/policy/actor.cpp ${PROJECT_SOURCE_DIR}/core/src/policy/observation.cpp
+  ${PROJECT_SOURCE_DIR}/core/src/policy/actions.cpp ${PROJECT_SOURCE_DIR}/core/src/model/association.cpp
   ${PROJECT_SOURCE_DIR}/core/src/runtime/worker_pool.cpp ${PROJECT_SOURCE_DIR}/core/src/model/random.cpp)
 target_include_directories(nomalloc_tests PRIVATE ${PROJECT_SOURCE_DIR}/core/include)
 target_compile_definitions(nomalloc_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC

@@ -132,10 +132,14 @@ json plan_request_json(const PlanRequest& req) {
   j["policy"] = req.policy;
   j["area_m"] = st.area_m;
   j["uavs"] = json::array();
-  for (std::size_t k = 0; k < st.uav_positions.size(); ++k)
-    j["uavs"].push_back({{"position_m", xy(st.uav_positions[k], req.altitude_m)},
-                         {"coverage_m", st.coverage_m[k]},
-                         {"capacity", st.capacity[k]}});
+  for (std::size_t k = 0; k < st.uav_positions.size(); ++k) {
+    json u = {{"position_m", xy(st.uav_positions[k], req.altitude_m)},
+              {"coverage_m", st.coverage_m[k]},
+              {"capacity", st.capacity[k]}};
+    if (k < req.previous_actions.size() && req.previous_actions[k] >= 0)
+      u["previous_action"] = req.previous_actions[k];
+    j["uavs"].push_back(std::move(u));
+  }
   j["gts"] = json::array();
   for (const auto& g : st.gts) j["gts"].push_back({{"position_m", xy(g, 0.0)}});
   j["eves"] = json::array();

@@ -14,6 +14,8 @@
 namespace hetuav::api {
 namespace {
 
+constexpr long long kMaxPreviousAction = 1 << 20;
+
 Vec2 read_xy(const json& j, const std::string& ptr, double area, double* z) {
   read_array(j, ptr, 3, 3);
   const double x = read_number(j[0], child_pointer(ptr, 0), {0.0, area});
@@ -66,12 +68,17 @@ PlanRequest parse_plan_request(const json& j, const RequestLimits& L) {
       read_array(r.required("uavs"), r.at("uavs"), 1, static_cast<std::size_t>(L.max_uavs), true);
   for (std::size_t k = 0; k < uavs.size(); ++k) {
     ObjectReader u(uavs[k], child_pointer(r.at("uavs"), k));
-    u.allow_only({"position_m", "coverage_m", "capacity"});
+    u.allow_only({"position_m", "coverage_m", "capacity", "previous_action"});
     double z = 0.0;
     req.state.uav_positions.push_back(read_xy(u.required("position_m"), u.at("position_m"), D, &z));
     if (k == 0) req.altitude_m = z;
     req.state.coverage_m.push_back(u.number("coverage_m", {0.0, 2 * L.max_coordinate_m}));
     req.state.capacity.push_back(static_cast<int>(u.integer("capacity", 0, L.max_gts)));
+    // Its range is the policy's action encoding, checked by plan().
+    if (const auto prev = u.opt_integer("previous_action", 0, kMaxPreviousAction)) {
+      req.previous_actions.resize(uavs.size(), -1);
+      req.previous_actions[k] = static_cast<int>(*prev);
+    }
   }
   req.state.gts = read_nodes(r, "gts", L.max_gts, D);
   req.state.eves = read_nodes(r, "eves", L.max_eves, D);
@@ -114,6 +121,31 @@ int choose_action(const VecF& probs, const char* allowed, int per_move, bool sam
   return a;
 }
 
+// The request's state with each UAV's previous move as a velocity of the policy's action
+// encoding (a move outside it is an error at /uavs/k/previous_action). Without previous moves
+// the request's own state; otherwise a per-thread copy whose storage is reused.
+const SwarmState& with_previous_velocities(const PlanRequest& req, const Policy& p) {
+  if (req.previous_actions.empty()) return req.state;
+  const int moves = static_cast<int>(p.speed_levels_mps.size()) * kDirections;
+  thread_local SwarmState st;
+  st = req.state;
+  st.previous_velocity_mps.assign(req.state.uav_positions.size(), Vec2::Zero());
+  for (std::size_t k = 0; k < req.previous_actions.size(); ++k) {
+    const int m = req.previous_actions[k];
+    if (m < 0) continue;
+    if (m >= moves)
+      throw ApiError(ErrorCode::kInvalidValue, "/uavs/" + std::to_string(k) + "/previous_action",
+                     "previous_action " + std::to_string(m) + " is not a move of policy '" +
+                         p.name + "' (0.." + std::to_string(moves - 1) + ")");
+    const auto dir = static_cast<Direction>(m % kDirections);
+    const double speed = dir == Direction::kStill
+                             ? 0.0
+                             : p.speed_levels_mps[static_cast<std::size_t>(m / kDirections)];
+    st.previous_velocity_mps[k] = direction_vector(dir) * speed;
+  }
+  return st;
+}
+
 }  // namespace
 
 json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* pool) {
@@ -130,6 +162,7 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* po
     }
   }
   const auto t0 = std::chrono::steady_clock::now();
+  const SwarmState& state = with_previous_velocities(req, *p);
   std::vector<std::shared_ptr<const ActorWeights>> actors;
   actors.reserve(static_cast<std::size_t>(K));
   for (int k = 0; k < K; ++k)
@@ -137,7 +170,7 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* po
   // Per-thread probabilities whose entries keep their storage: no allocation for the networks
   // once warm.
   thread_local std::vector<VecF> swarm_probs;
-  swarm_probabilities(req.state, actors, swarm_probs, pool);
+  swarm_probabilities(state, actors, swarm_probs, p->layout, pool);
   // Coupled policies: action a = movement * codebook + entry.
   const int per_move = std::max(p->codebook, 1);
   const SafeActions safe(req.state.area_m, req.collision_m, p->speed_levels_mps);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -78,6 +79,36 @@ Policy load_policy(const std::filesystem::path& manifest_path) {
 
 namespace {
 
+// The manifest's observation layout (a file without one is v1, the only layout before v2); its
+// velocities are scaled by the action encoding's top speed.
+void read_observation(Policy& p, const json& m, const std::string& where) {
+  std::string name = "hetuav-tokens-v1";
+  if (m.contains("observation")) {
+    const json obs = get<json>(m, "observation", where);
+    name = get<std::string>(obs, "layout", where + " observation");
+    if (obs.contains("features") &&
+        get<int>(obs, "features", where + " observation") != p.config.features)
+      throw PolicyError(where + ": observation.features differs from architecture.features");
+  }
+  const auto version = TokenLayout::version_named(name);
+  if (!version)
+    throw PolicyError(where + ": unknown observation layout '" + name +
+                      "' (known: hetuav-tokens-v1, hetuav-tokens-v2)");
+  p.layout.version = *version;
+  if (p.layout.features() != p.config.features)
+    throw PolicyError(where + ": layout " + name + " has " + std::to_string(p.layout.features()) +
+                      " features, the architecture " + std::to_string(p.config.features));
+  double top = 0.0;
+  for (const double v : p.speed_levels_mps) {
+    if (!(v >= 0.0) || !std::isfinite(v))
+      throw PolicyError(where + ": action_encoding.speed_levels_mps must be finite and >= 0");
+    top = std::max(top, v);
+  }
+  if (top <= 0.0)
+    throw PolicyError(where + ": action_encoding.speed_levels_mps needs a positive speed");
+  p.layout.speed_scale_mps = top;
+}
+
 // The manifest's architecture, action encoding and agents; returns the agent count.
 int read_manifest(Policy& p, const json& m, const std::string& where) {
   p.name = get<std::string>(m, "name", where);
@@ -122,6 +153,7 @@ int read_manifest(Policy& p, const json& m, const std::string& where) {
                       " speed levels x 5 directions" +
                       (p.codebook ? " x " + std::to_string(p.codebook) + " codebook entries" : "") +
                       ", but the head has " + std::to_string(p.config.actions) + " actions");
+  read_observation(p, m, where);
   const int n_agents = get<int>(m, "agents", where);
   if (n_agents < 1 || n_agents > 64) throw PolicyError(where + ": agents must be in 1..64");
   p.uav_agent = get<std::vector<int>>(m, "uav_agent", where);
@@ -285,6 +317,11 @@ std::filesystem::path write_policy(const std::filesystem::path& dir, const Polic
   for (const int a : p.uav_agent)
     if (a < 0 || a >= static_cast<int>(p.agents.size()))
       throw PolicyError("write_policy: uav_agent names an unknown agent");
+  const TokenLayout layout{p.observation};
+  if (c.features != layout.features())
+    throw PolicyError("write_policy: " + std::string(layout.name()) + " has " +
+                      std::to_string(layout.features()) + " features, the actors " +
+                      std::to_string(c.features));
   // Tensors in name order (the loader accepts any order of data offsets).
   struct Tensor {
     std::vector<int> shape;
@@ -294,9 +331,10 @@ std::filesystem::path write_policy(const std::filesystem::path& dir, const Polic
   std::map<std::string, Tensor> tensors;
   std::vector<ActorWeights> copies = p.agents;  // actor_tensor_data needs a mutable object
   for (std::size_t a = 0; a < copies.size(); ++a) {
-    if (copies[a].config.d_model != c.d_model || copies[a].config.layers != c.layers ||
-        copies[a].config.actions != c.actions || copies[a].config.feedforward != c.feedforward ||
-        copies[a].config.mlp != c.mlp || copies[a].config.heads != c.heads)
+    if (copies[a].config.features != c.features || copies[a].config.d_model != c.d_model ||
+        copies[a].config.layers != c.layers || copies[a].config.actions != c.actions ||
+        copies[a].config.feedforward != c.feedforward || copies[a].config.mlp != c.mlp ||
+        copies[a].config.heads != c.heads)
       throw PolicyError("write_policy: agents differ in architecture");
     for (const auto& spec : actor_tensor_specs(c)) {
       const float* d = actor_tensor_data(copies[a], spec.name);
@@ -348,28 +386,27 @@ std::filesystem::path write_policy(const std::filesystem::path& dir, const Polic
     encoding["index"] =
         "(speed_level * 5 + direction) * " + std::to_string(kCodebookSize) + " + codebook_entry";
   }
-  const json manifest = {
-      {"name", p.name},
-      {"version", p.version},
-      {"sha256", sha256_hex(body)},
-      {"architecture",
-       {{"features", c.features},
-        {"d_model", c.d_model},
-        {"heads", c.heads},
-        {"layers", c.layers},
-        {"feedforward", c.feedforward},
-        {"mlp", mlp},
-        {"actions", c.actions},
-        {"norm", "post"},
-        {"layer_norm_eps", 1e-5},
-        {"activation", "relu"}}},
-      {"action_encoding", std::move(encoding)},
-      {"observation", {{"features", c.features}, {"layout", "hetuav-tokens-v1"}}},
-      {"agents", static_cast<int>(p.agents.size())},
-      {"uav_agent", p.uav_agent},
-      {"scenario", p.scenario},
-      {"recipe", p.recipe},
-      {"test_vectors", std::move(vectors)}};
+  const json manifest = {{"name", p.name},
+                         {"version", p.version},
+                         {"sha256", sha256_hex(body)},
+                         {"architecture",
+                          {{"features", c.features},
+                           {"d_model", c.d_model},
+                           {"heads", c.heads},
+                           {"layers", c.layers},
+                           {"feedforward", c.feedforward},
+                           {"mlp", mlp},
+                           {"actions", c.actions},
+                           {"norm", "post"},
+                           {"layer_norm_eps", 1e-5},
+                           {"activation", "relu"}}},
+                         {"action_encoding", std::move(encoding)},
+                         {"observation", {{"features", c.features}, {"layout", layout.name()}}},
+                         {"agents", static_cast<int>(p.agents.size())},
+                         {"uav_agent", p.uav_agent},
+                         {"scenario", p.scenario},
+                         {"recipe", p.recipe},
+                         {"test_vectors", std::move(vectors)}};
 
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);

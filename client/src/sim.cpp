@@ -227,6 +227,8 @@ std::vector<int> choose_actions(SimContext& c, const std::string& method, std::u
     return actions;
   }
   pr.state.uav_positions = env.state().uav_positions;
+  // The moves of the last slot (the replies' actions): v2 policies read them as velocities.
+  pr.previous_actions = env.state().previous_moves;
   api::PlanReply reply;
   if (c.remote) {
     auto r = c.client->plan(pr);

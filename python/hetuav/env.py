@@ -6,8 +6,10 @@
         actions = {a: env.action_space(a).sample() for a in env.agents}
         observations, rewards, terminations, truncations, infos = env.step(actions)
 
-Observations are each UAV's entity tokens (tokens x 8 float32: itself, the other UAVs, the
-GTs, the Eves; docs/model.md section 10), actions the 25-action index. infos[agent] holds the
+Observations are each UAV's entity tokens (itself, the other UAVs, the GTs, the Eves;
+docs/model.md section 10.4): tokens x 8 float32 in hetuav-tokens-v1 (the default), tokens x 15
+with observation="hetuav-tokens-v2" (adds offsets in coverage radii, previous velocities and
+the GT claims). Actions are the 25-action index. infos[agent] holds the
 slot's energy_j, the swarm's secrecy sum and F, the UAV's out_of_area and collision flags, and
 action_mask (int8): its admissible actions for the next slot given the others' current positions
 (the safe-action rule of /v1/plan). A masked action never leaves the area; since the agents move
@@ -60,15 +62,16 @@ class parallel_env:  # noqa: N801 (PettingZoo's constructor name)
     metadata = {"name": "hetuav_v0", "render_modes": [], "is_parallelizable": True}
 
     def __init__(self, scenario="paper-4uav", precoder="s2dc", seed=0, slots=0,
-                 max_iterations=30, deadline_ms=None, scenarios_dir=""):
+                 max_iterations=30, deadline_ms=None, scenarios_dir="",
+                 observation="hetuav-tokens-v1"):
         if not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ValueError(f"seed must be an integer >= 0, got {seed!r}")
         self._env = _ext().Env(scenario, precoder, int(slots), int(max_iterations), deadline_ms,
-                               scenarios_dir)
+                               scenarios_dir, observation)
         self._seed = int(seed)
         self.possible_agents = [f"uav_{k}" for k in range(self._env.uavs)]
         self.agents = []
-        obs_space, act_space = _spaces(self._env.tokens, _ext().token_features, self._env.actions)
+        obs_space, act_space = _spaces(self._env.tokens, self._env.features, self._env.actions)
         self._observation_spaces = {a: obs_space for a in self.possible_agents}
         self._action_spaces = {a: act_space for a in self.possible_agents}
         self.render_mode = None

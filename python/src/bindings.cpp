@@ -118,8 +118,14 @@ std::string scenario_json(const std::string& name, const std::string& scenarios_
 class Env {
  public:
   Env(const std::string& scenario, const std::string& precoder, int slots, int max_iterations,
-      std::optional<double> deadline_ms, const std::string& scenarios_dir)
+      std::optional<double> deadline_ms, const std::string& scenarios_dir,
+      const std::string& observation)
       : sc_(load_scenario(scenario, scenarios_dir)) {
+    const auto version = hetuav::TokenLayout::version_named(observation);
+    if (!version)
+      throw py::value_error("observation: '" + observation +
+                            "' is not hetuav-tokens-v1 or hetuav-tokens-v2");
+    layout_ = hetuav::TokenLayout::of(*version, sc_.params);
     if (!hetuav::is_precoder_method(precoder))
       throw py::value_error("precoder: '" + precoder + "' is not one of s2dc, mrt, zf, direct");
     if (slots < 0) throw py::value_error("slots: must be >= 0 (0: the scenario's)");
@@ -136,6 +142,7 @@ class Env {
   int actions() const { return env_->action_space().size(); }
   int slots() const { return sc_.params.slots; }
   int tokens() const { return uavs() + static_cast<int>(sc_.gts.size() + sc_.eves.size()); }
+  int features() const { return layout_.features(); }
   std::string scenario_text() const {
     return hetuav::api::json_text(hetuav::api::scenario_to_json(sc_));
   }
@@ -199,11 +206,12 @@ class Env {
   }
 
   py::list observations() const {
-    const hetuav::SwarmState st = hetuav::swarm_state(sc_, env_->state().uav_positions);
+    const hetuav::SwarmState st =
+        hetuav::swarm_state(sc_, env_->state().uav_positions, env_->state().previous_moves);
     py::list out;
     hetuav::TokenMatrix tok;
     for (int k = 0; k < uavs(); ++k) {
-      hetuav::encode_observation(st, k, tok);
+      hetuav::encode_observation(st, k, tok, layout_);
       py::array_t<float> a(
           {static_cast<py::ssize_t>(tok.rows()), static_cast<py::ssize_t>(tok.cols())});
       std::copy(tok.data(), tok.data() + tok.size(), a.mutable_data());
@@ -233,6 +241,7 @@ class Env {
  private:
   hetuav::Scenario sc_;
   std::unique_ptr<hetuav::Environment> env_;
+  hetuav::TokenLayout layout_;
   std::mutex mu_;
 };
 
@@ -275,7 +284,7 @@ PYBIND11_MODULE(_core, m) {
   m.def("tune_process", &hetuav::tune_process,
         "Process-wide settings the Ipopt-based precoders want (glibc keeps freed memory, one "
         "BLAS thread unless chosen): an explicit choice of the application");
-  m.attr("token_features") = hetuav::kTokenFeatures;
+  m.attr("token_features") = hetuav::kTokenFeatures;  // v1's; an Env's own is Env.features
   py::class_<Planner<hetuav::HeuristicExpert>>(m, "HeuristicExpert")
       .def(py::init<const std::string&, const std::string&>(), py::arg("scenario"),
            py::arg("scenarios_dir") = "")
@@ -286,14 +295,15 @@ PYBIND11_MODULE(_core, m) {
       .def("act", &Planner<hetuav::ScaPlanner>::act, py::arg("positions"));
   py::class_<Env>(m, "Env")
       .def(py::init<const std::string&, const std::string&, int, int, std::optional<double>,
-                    const std::string&>(),
+                    const std::string&, const std::string&>(),
            py::arg("scenario"), py::arg("precoder") = "s2dc", py::arg("slots") = 0,
            py::arg("max_iterations") = 30, py::arg("deadline_ms") = py::none(),
-           py::arg("scenarios_dir") = "")
+           py::arg("scenarios_dir") = "", py::arg("observation") = "hetuav-tokens-v1")
       .def_property_readonly("uavs", &Env::uavs)
       .def_property_readonly("actions", &Env::actions)
       .def_property_readonly("slots", &Env::slots)
       .def_property_readonly("tokens", &Env::tokens)
+      .def_property_readonly("features", &Env::features)
       .def("scenario", &Env::scenario_text)
       .def("reset", &Env::reset, py::arg("seed"))
       .def("step", &Env::step, py::arg("actions"))

@@ -3,10 +3,11 @@
 by an independent NumPy implementation of the actor (post-norm Transformer encoder, LibTorch
 semantics). Used by the tests to check the Eigen engine and the loader; not a trained policy.
 
-    make_policy.py OUT_DIR NAME [--seed S] [--agents A] [--uavs K] [--codebook]
+    make_policy.py OUT_DIR NAME [--seed S] [--agents A] [--uavs K] [--codebook] [--layout v1|v2]
 
 --codebook: a coupled policy (the ISAC/MASAC baselines): 25 movements x the 6 precoding
 codebook entries of core's hetuav/codebook.hpp = 150 actions, index movement * 6 + entry.
+--layout v2: actors reading hetuav-tokens-v2 (15 features per token) instead of v1's 8.
 """
 import argparse, hashlib, json, os, struct
 import numpy as np
@@ -82,6 +83,10 @@ def random_tokens(rng, n):
     t[:, 4:6] = rng.uniform(-1, 1, (n, 2))
     t[:, 6] = rng.uniform(0, 0.3, n)
     t[:, 7] = rng.uniform(0, 1, n)
+    if F > 8:  # v2: offsets in coverage radii, velocities, claim and coverage flags
+        t[:, 8:10] = rng.uniform(-8, 8, (n, 2))
+        t[:, 10:12] = rng.uniform(-1, 1, (n, 2))
+        t[:, 12:15] = rng.integers(0, 2, (n, 3))
     return t
 
 
@@ -94,8 +99,10 @@ def main():
     ap.add_argument("--uavs", type=int, default=4)
     ap.add_argument("--vectors", type=int, default=3)
     ap.add_argument("--codebook", action="store_true")
+    ap.add_argument("--layout", choices=["v1", "v2"], default="v1")
     a = ap.parse_args()
-    global A
+    global A, F
+    F = 15 if a.layout == "v2" else 8
     if a.codebook:
         A = 25 * len(CODEBOOK)
     rng = np.random.default_rng(a.seed)
@@ -129,7 +136,7 @@ def main():
         "action_encoding": {"speed_levels_mps": [0, 4, 4 * (25/4) ** (1/3), 4 * (25/4) ** (2/3), 25],
                             "directions": ["+y", "-y", "-x", "+x", "still"],
                             "index": "speed_level * 5 + direction"},
-        "observation": {"features": F, "layout": "hetuav-tokens-v1"},
+        "observation": {"features": F, "layout": "hetuav-tokens-" + a.layout},
         "agents": a.agents, "uav_agent": [k % a.agents for k in range(a.uavs)],
         "scenario": "paper-4uav", "recipe": {"kind": "random-weights-test", "seed": a.seed},
         "test_vectors": vectors,

@@ -44,8 +44,9 @@ struct CountNews {
 
 using namespace hetuav;
 
-std::shared_ptr<ActorWeights> random_weights(std::uint64_t seed) {
+std::shared_ptr<ActorWeights> random_weights(std::uint64_t seed, int features = kTokenFeatures) {
   auto w = std::make_shared<ActorWeights>();
+  w->config.features = features;
   allocate_actor(*w);
   std::mt19937 rng(static_cast<unsigned>(seed));
   std::normal_distribution<float> n(0.0f, 0.1f);
@@ -109,6 +110,34 @@ TEST(NoMalloc, SwarmProbabilitiesAfterWarmUpAllocatesNothing) {
   }
   EXPECT_EQ(news, 0);
   EXPECT_NEAR(probs[3].sum(), 1.0f, 1e-5f);
+}
+
+// v2 tokens add the GT claims (per-thread storage that only grows) and previous velocities.
+TEST(NoMalloc, V2SwarmProbabilitiesAfterWarmUpAllocatesNothing) {
+  const std::vector<std::shared_ptr<const ActorWeights>> actors = {
+      random_weights(1, kTokenFeaturesV2), random_weights(2, kTokenFeaturesV2),
+      random_weights(1, kTokenFeaturesV2), random_weights(3, kTokenFeaturesV2)};
+  SwarmState big = swarm(4, 100, 5), small = swarm(4, 20, 2);
+  big.previous_velocity_mps = {{25, 0}, {0, -4}, {0, 0}, {-10, 0}};
+  TokenLayout v2;
+  v2.version = TokenVersion::kV2;
+  v2.speed_scale_mps = 25;
+  std::vector<VecF> probs;
+  swarm_probabilities(big, actors, probs, v2);
+  long news = 0;
+  {
+    CountNews count;
+    Eigen::internal::set_is_malloc_allowed(false);
+    for (const SwarmState* s : {&small, &big, &small}) swarm_probabilities(*s, actors, probs, v2);
+    Eigen::internal::set_is_malloc_allowed(true);
+    news = count.count();
+  }
+  EXPECT_EQ(news, 0);
+  EXPECT_NEAR(probs[3].sum(), 1.0f, 1e-5f);
+  // A v1 actor under the v2 layout is refused, not run on the wrong columns.
+  EXPECT_THROW(
+      swarm_probabilities(big, {random_weights(1), actors[1], actors[2], actors[3]}, probs, v2),
+      std::invalid_argument);
 }
 
 TEST(NoMalloc, WorkerPoolRunAllocatesNothing) {

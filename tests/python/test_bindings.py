@@ -194,6 +194,25 @@ class ParallelEnvTest(unittest.TestCase):
         with self.assertRaisesRegex(ValueError, "positions"):
             expert.act([[0, 0]])
 
+    def test_v2_observations_carry_the_previous_moves(self):
+        env = hetuav.parallel_env(scenario="paper-4uav", precoder="mrt", seed=3, slots=3,
+                                  scenarios_dir=SCENARIOS_DIR, observation="hetuav-tokens-v2")
+        v1 = hetuav.parallel_env(scenario="paper-4uav", precoder="mrt", seed=3, slots=3,
+                                 scenarios_dir=SCENARIOS_DIR)
+        obs, _ = env.reset()
+        obs1, _ = v1.reset()
+        self.assertEqual(obs["uav_0"].shape[1], 15)
+        self.assertTrue(env.observation_space("uav_0").contains(obs["uav_0"]))
+        np.testing.assert_array_equal(obs["uav_0"][:, :8], obs1["uav_0"])  # v1's columns first
+        self.assertFalse(obs["uav_0"][:, 10:12].any())  # nobody has moved yet
+        east_top = 4 * 5 + 3  # top speed level, +x
+        obs, *_ = env.step({"uav_0": east_top, "uav_1": HOVER, "uav_2": HOVER, "uav_3": HOVER})
+        self.assertEqual(obs["uav_0"][0, 10], 1.0)  # its own velocity / the top speed
+        self.assertEqual(obs["uav_1"][1, 10], 1.0)  # UAV 0 seen by UAV 1
+        self.assertFalse(obs["uav_1"][0, 10:12].any())
+        with self.assertRaisesRegex(ValueError, "observation"):
+            hetuav.parallel_env(precoder="mrt", scenarios_dir=SCENARIOS_DIR, observation="v3")
+
     def test_bad_arguments_raise_value_error(self):
         for kwargs, word in (({"scenario": "no-such"}, "scenario"), ({"precoder": "sdp"}, "precoder"),
                              ({"slots": -1}, "slots"), ({"max_iterations": 0}, "max_iterations"),

@@ -222,6 +222,15 @@ class ServiceTest(unittest.TestCase):
         self.assertEqual([a["action"] for a in s1["actions"]], [a["action"] for a in s2["actions"]])
         self.problem(self.srv.post("/v1/plan", plan_request(policy="nope")), 404, "unknown_policy", "/policy")
         self.problem(self.srv.post("/v1/plan", plan_request(mode="best")), 400, "invalid_value", "/mode")
+        # previous_action: a move of the policy's encoding (25 here), else 400 at its pointer.
+        moved = plan_request()
+        moved["uavs"] = copy.deepcopy(moved["uavs"])
+        moved["uavs"][1]["previous_action"] = 23
+        self.assertEqual(self.srv.post("/v1/plan", moved).status, 200)
+        moved["uavs"][1]["previous_action"] = 25
+        self.problem(self.srv.post("/v1/plan", moved), 400, "invalid_value", "/uavs/1/previous_action")
+        moved["uavs"][1]["previous_action"] = "east"
+        self.problem(self.srv.post("/v1/plan", moved), 400, "invalid_type", "/uavs/1/previous_action")
 
     # ---- one test per bad-input class (code and pointer pinned) ---------------------------
     def test_bad_inputs(self):

@@ -35,7 +35,9 @@ Teacher east_teacher(const Scenario& sc) {
   return [sc](const std::vector<Vec2>& pos) {
     const ActionSpace space(sc.params);
     return choose_safely(
-        sc, pos, [&](std::size_t, const std::vector<Vec2>&, const std::vector<char>& mask) {
+        sc, pos, {},
+        [&](std::size_t, const std::vector<Vec2>&, const std::vector<int>&,
+            const std::vector<char>& mask) {
           const int east = move_of(space, 1, Direction::kPlusX);
           return mask[static_cast<std::size_t>(east)] ? east : move_of(space, 0, Direction::kStill);
         });
@@ -45,7 +47,8 @@ Teacher east_teacher(const Scenario& sc) {
 Chooser hover_student(const Scenario& sc) {
   const ActionSpace space(sc.params);
   const int still = space.encode(0, Direction::kStill);
-  return [still](std::size_t, const std::vector<Vec2>&, const std::vector<char>&) { return still; };
+  return [still](std::size_t, const std::vector<Vec2>&, const std::vector<int>&,
+                 const std::vector<char>&) { return still; };
 }
 
 std::vector<ImitationSet> sets_for(const Scenario& sc) {
@@ -65,6 +68,17 @@ Vec2 self_position(const Scenario& sc, const ImitationSet& d, int i) {
   return Vec2(row[4], row[5]) * sc.params.area_m;
 }
 
+// The agreement study on UAV 1's labelled states (the first `train` for training, 1 epoch): its
+// table rows.
+int study_rows(const nlohmann::json& file, const fs::path& out, int train, std::ostream& log) {
+  agreement_study(load_config(file), out / "dagger" / "data.pt", 1, train, 1, {}, log);
+  std::ifstream study(out / "agreement" / "uav1-1epochs.md");
+  int rows = 0;
+  for (std::string l; std::getline(study, l);)
+    rows += l.rfind("| v", 0) == 0 || l.rfind("| offsets", 0) == 0;
+  return rows;
+}
+
 }  // namespace
 
 TEST(Dagger, ChooseSafelyRefusesAMoveOutsideTheMask) {
@@ -73,10 +87,9 @@ TEST(Dagger, ChooseSafelyRefusesAMoveOutsideTheMask) {
   std::vector<Vec2> pos = starts(sc);
   pos[0] = Vec2(sc.params.area_m, 100.0);  // on the east border: +x leaves the area
   const int east = move_of(space, 1, Direction::kPlusX);
-  EXPECT_THROW(choose_safely(sc, pos,
-                             [&](std::size_t, const std::vector<Vec2>&, const std::vector<char>&) {
-                               return east;
-                             }),
+  EXPECT_THROW(choose_safely(sc, pos, {},
+                             [&](std::size_t, const std::vector<Vec2>&, const std::vector<int>&,
+                                 const std::vector<char>&) { return east; }),
                std::logic_error);
   const auto moves = east_teacher(sc)(pos);
   EXPECT_EQ(moves[0], move_of(space, 0, Direction::kStill));
@@ -146,7 +159,7 @@ TEST(Dagger, ATeacherMoveOutsideTheSafeChoicesIsRefused) {
   std::vector<int> moves(sc.uavs.size(), space.encode(0, Direction::kStill));
   moves[2] = space.encode(2, Direction::kMinusX);
   auto data = sets_for(sc);
-  EXPECT_THROW(label_state(sc, pos, moves, data), std::invalid_argument);
+  EXPECT_THROW(label_state(sc, pos, {}, moves, data), std::invalid_argument);
   for (const auto& d : data) EXPECT_EQ(d.size(), 0);  // nothing added: the sets stay aligned
 }
 
@@ -185,7 +198,9 @@ TEST(Dagger, ImitationLearnsAToyTeacherFromItsOwnStates) {
   const double mid = sc.params.area_m / 2.0;
   const Teacher centre = [&](const std::vector<Vec2>& pos) {
     return choose_safely(
-        sc, pos, [&](std::size_t k, const std::vector<Vec2>& now, const std::vector<char>& mask) {
+        sc, pos, {},
+        [&](std::size_t k, const std::vector<Vec2>& now, const std::vector<int>&,
+            const std::vector<char>& mask) {
           const double dx = mid - now[k].x();
           const int m = std::abs(dx) < 30.0
                             ? space.encode(0, Direction::kStill)
@@ -205,7 +220,7 @@ TEST(Dagger, ImitationLearnsAToyTeacherFromItsOwnStates) {
   std::mt19937_64 rng(1);
   TokenMatrix tok;
   torch::Generator gen = at::detail::createCPUGenerator(0);
-  const Chooser student = [&](std::size_t k, const std::vector<Vec2>& pos,
+  const Chooser student = [&](std::size_t k, const std::vector<Vec2>& pos, const std::vector<int>&,
                               const std::vector<char>& mask) {
     encode_observation(swarm_state(sc, pos), static_cast<int>(k), tok);
     torch::NoGradGuard ng;
@@ -284,19 +299,31 @@ TEST(Dagger, StageResumesAndExports) {
   EXPECT_TRUE(fs::exists(out / "dagger" / "best.pt"));
   const fs::path manifest =
       export_policy(load_config(file), out / "dagger" / "checkpoint.pt", "dagger-test", log);
-  // The agreement study on the labelled states: six rows (two feature sets x three sizes).
-  agreement_study(load_config(file), out / "dagger" / "data.pt", 1, 80, 1, {}, log);
-  std::ifstream study(out / "agreement" / "uav1-1epochs.md");
-  int table_rows = 0;
-  for (std::string l; std::getline(study, l);)
-    table_rows += l.rfind("| v1", 0) == 0 || l.rfind("| offsets", 0) == 0;
-  EXPECT_EQ(table_rows, 6);
+  // The agreement study on the labelled (v2) states: fifteen rows (v1's columns, v2 without
+  // each of its three groups, v2 whole; three sizes each).
+  EXPECT_EQ(study_rows(file, out, 80, log), 15);
   EXPECT_THROW(agreement_study(load_config(file), out / "dagger" / "data.pt", 1, 500, 1, {}, log),
                std::invalid_argument);
-  // A shared actor exports as one agent driving every UAV.
+  // A shared actor exports as one agent driving every UAV, in the run's layout.
   const auto policy = api::load_policy(manifest);
   EXPECT_EQ(policy.agents.size(), 1u);
   EXPECT_EQ(policy.uav_agent, std::vector<int>(4, 0));
+  EXPECT_EQ(policy.layout.version, TokenVersion::kV2);
+  EXPECT_EQ(policy.config.features, kTokenFeaturesV2);
+  // The run's layout is fixed: resuming it with v1 tokens is refused.
+  nlohmann::json v1 = file;
+  v1["dagger"]["iterations"] = 4;
+  v1["dagger"]["observation"] = "hetuav-tokens-v1";
+  EXPECT_THROW(dagger(load_config(v1), log), std::runtime_error);
+  // A fresh v1 run: a v1 policy, and the study's two v1 feature sets.
+  fs::remove_all(out);
+  v1["dagger"]["iterations"] = 2;
+  dagger(load_config(v1), log);
+  const auto p1 = api::load_policy(
+      export_policy(load_config(v1), out / "dagger" / "checkpoint.pt", "dagger-v1", log));
+  EXPECT_EQ(p1.layout.version, TokenVersion::kV1);
+  EXPECT_EQ(p1.config.features, kTokenFeatures);
+  EXPECT_EQ(study_rows(v1, out, 40, log), 6);
   fs::remove_all(out);
 }
 

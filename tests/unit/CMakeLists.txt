@@ -33,7 +33,10 @@ add_test(NAME policy.generate_test_policy
 add_test(NAME policy.generate_coupled_test_policy
   COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/py/make_policy.py
           ${HETUAV_TEST_POLICY_DIR}-coupled cbpol --seed 6 --agents 2 --uavs 4 --codebook)
+add_test(NAME policy.generate_v2_test_policy
+  COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/py/make_policy.py
+          ${HETUAV_TEST_POLICY_DIR}-v2 v2pol --seed 7 --agents 1 --uavs 4 --layout v2)
 set_tests_properties(policy.generate_test_policy policy.generate_coupled_test_policy
-  PROPERTIES FIXTURES_SETUP test_policy)
+  policy.generate_v2_test_policy PROPERTIES FIXTURES_SETUP test_policy)
 gtest_discover_tests(unit_tests DISCOVERY_TIMEOUT 60
   PROPERTIES FIXTURES_REQUIRED test_policy)

@@ -103,3 +103,31 @@ TEST(Association, CheckAssignmentNamesTheViolation) {
 }
 
 }  // namespace
+
+// The planners' claim rule: strength order (capacity x coverage, ties by index), nearest first,
+// up to capacity, never a GT twice; the scratch is reused across calls.
+TEST(Association, ClaimsFollowStrengthOrderNearestFirst) {
+  using hetuav::Vec2;
+  const std::vector<Vec2> uavs = {{0, 0}, {100, 0}, {50, 0}};
+  const std::vector<double> coverage = {10, 10, 20};
+  const std::vector<int> capacity = {2, 2, 1};  // strengths 20, 20, 20: index order
+  const std::vector<Vec2> gts = {{90, 0}, {5, 0}, {48, 0}, {-3, 0}, {60, 0}};
+  std::vector<std::vector<int>> sets;
+  hetuav::ClaimScratch scratch;
+  hetuav::claim_gts(uavs, coverage, capacity, gts, sets, scratch);
+  // UAV 0: GT 3 (3 m), GT 1 (5 m); UAV 1: GT 0 (10 m), GT 4 (40 m); UAV 2: GT 2 (2 m).
+  EXPECT_EQ(sets[0], (std::vector<int>{3, 1}));
+  EXPECT_EQ(sets[1], (std::vector<int>{0, 4}));
+  EXPECT_EQ(sets[2], (std::vector<int>{2}));
+  // UAV 2 strongest now (1 x 50): it takes GT 2, then UAV 0 its two, UAV 1 the rest nearest.
+  const std::vector<double> wide = {10, 10, 50};
+  hetuav::claim_gts(uavs, wide, capacity, gts, sets, scratch);
+  EXPECT_EQ(sets[2], (std::vector<int>{2}));
+  EXPECT_EQ(sets[0], (std::vector<int>{3, 1}));
+  EXPECT_EQ(sets[1], (std::vector<int>{0, 4}));
+  // More capacity than GTs: the strongest (UAV 2, 9 x 20) takes every GT, nearest first.
+  hetuav::claim_gts(uavs, coverage, {9, 9, 9}, gts, sets, scratch);
+  EXPECT_EQ(sets[2], (std::vector<int>{2, 4, 0, 1, 3}));
+  EXPECT_TRUE(sets[0].empty() && sets[1].empty());
+  EXPECT_THROW(hetuav::claim_gts(uavs, {10}, capacity, gts, sets, scratch), std::invalid_argument);
+}

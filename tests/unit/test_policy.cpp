@@ -23,6 +23,8 @@ const fs::path kManifest = kDir / "testpol.json";
 // A coupled policy (movement x the 6-entry precoding codebook, 150 actions) from the same
 // NumPy reference.
 const fs::path kCoupledManifest = fs::path(HETUAV_TEST_POLICY_DIR "-coupled") / "cbpol.json";
+// A v2 policy (hetuav-tokens-v2, 15 features) from the same reference.
+const fs::path kV2Manifest = fs::path(HETUAV_TEST_POLICY_DIR "-v2") / "v2pol.json";
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -65,6 +67,98 @@ TEST(Observation, TokensFollowTheDocumentedLayout) {
   EXPECT_FLOAT_EQ(t(2, 6), 0);
   EXPECT_FLOAT_EQ(t(3, 3), 1);
   EXPECT_FLOAT_EQ(t(3, 4), 0.25f);
+}
+
+// v2 by hand: UAV 0 at (100, 200), C 50, N 1; UAV 1 at (140, 170), C 80, N 8, its previous
+// move +x at the top speed; GTs at (120, 220) (23 m from UAV 0), (150, 170) (10 m from UAV 1)
+// and (300, 300); an Eve at (110, 200). Claims: UAV 1 (8 x 80 = 640 > 50) goes first and takes
+// all three GTs, up to its capacity.
+TEST(Observation, V2TokensFollowTheDocumentedLayout) {
+  hetuav::SwarmState s;
+  s.area_m = 400;
+  s.uav_positions = {{100, 200}, {140, 170}};
+  s.coverage_m = {50, 80};
+  s.capacity = {1, 8};
+  s.gts = {{120, 220}, {150, 170}, {300, 300}};
+  s.eves = {{110, 200}};
+  s.previous_velocity_mps = {{0, 0}, {25, 0}};
+  hetuav::TokenLayout v2;
+  v2.version = hetuav::TokenVersion::kV2;
+  v2.speed_scale_mps = 25;
+  hetuav::TokenMatrix t, t1;
+  hetuav::encode_observation(s, 0, t, v2);
+  hetuav::encode_observation(s, 0, t1);
+  ASSERT_EQ(t.rows(), 6);
+  ASSERT_EQ(t.cols(), 15);
+  EXPECT_EQ(t.leftCols(8), t1) << "v2 begins with v1's columns";
+  // self: no offset, hovered, no flags
+  for (int c = 8; c < 15; ++c) EXPECT_FLOAT_EQ(t(0, c), 0) << c;
+  // other UAV: (u_0 - u_1) / C_0 = (-40, 30) / 50; its velocity (25, 0) / 25
+  EXPECT_FLOAT_EQ(t(1, 8), -0.8f);
+  EXPECT_FLOAT_EQ(t(1, 9), 0.6f);
+  EXPECT_FLOAT_EQ(t(1, 10), 1.0f);
+  EXPECT_FLOAT_EQ(t(1, 11), 0.0f);
+  // GT 0: (-20, -20) / 50, claimed by UAV 1, within UAV 0's 50 m
+  EXPECT_FLOAT_EQ(t(2, 8), -0.4f);
+  EXPECT_FLOAT_EQ(t(2, 9), -0.4f);
+  EXPECT_FLOAT_EQ(t(2, 12), 0);
+  EXPECT_FLOAT_EQ(t(2, 13), 1);
+  EXPECT_FLOAT_EQ(t(2, 14), 1);
+  // GT 2: (-200, -100) / 50 = (-4, -2), outside
+  EXPECT_FLOAT_EQ(t(4, 8), -4.0f);
+  EXPECT_FLOAT_EQ(t(4, 9), -2.0f);
+  EXPECT_FLOAT_EQ(t(4, 14), 0);
+  // Eve: (-10, 0) / 50, within; Eves are never claimed
+  EXPECT_FLOAT_EQ(t(5, 8), -0.2f);
+  EXPECT_FLOAT_EQ(t(5, 14), 1);
+  EXPECT_FLOAT_EQ(t(5, 12) + t(5, 13), 0);
+  // From UAV 1: its own velocity, UAV 0 hovered; GTs claimed by itself; offsets clipped at 8
+  // radii: GT 2 is (-160, -130) / 80 = (-2, -1.625).
+  hetuav::encode_observation(s, 1, t, v2);
+  EXPECT_FLOAT_EQ(t(0, 10), 1.0f);
+  EXPECT_FLOAT_EQ(t(1, 10), 0.0f);
+  for (int r = 2; r < 5; ++r) {
+    EXPECT_FLOAT_EQ(t(r, 12), 1) << r;
+    EXPECT_FLOAT_EQ(t(r, 13), 0) << r;
+  }
+  EXPECT_FLOAT_EQ(t(4, 8), -2.0f);
+  EXPECT_FLOAT_EQ(t(4, 9), -1.625f);
+  s.coverage_m[1] = 10;  // (-160, -130) / 10 clips to (-8, -8)
+  hetuav::encode_observation(s, 1, t, v2);
+  EXPECT_FLOAT_EQ(t(4, 8), -8.0f);
+  EXPECT_FLOAT_EQ(t(4, 9), -8.0f);
+  // No capacity: nobody claims.
+  s.capacity = {0, 0};
+  hetuav::encode_observation(s, 0, t, v2);
+  for (int r = 2; r < 5; ++r) EXPECT_FLOAT_EQ(t(r, 12) + t(r, 13), 0) << r;
+  // A previous velocity per UAV or none.
+  s.previous_velocity_mps = {{1, 0}};
+  EXPECT_THROW(hetuav::encode_observation(s, 0, t, v2), std::invalid_argument);
+}
+
+TEST(Observation, LayoutsByName) {
+  using hetuav::TokenLayout;
+  EXPECT_EQ(TokenLayout::version_named("hetuav-tokens-v1"), hetuav::TokenVersion::kV1);
+  EXPECT_EQ(TokenLayout::version_named("hetuav-tokens-v2"), hetuav::TokenVersion::kV2);
+  EXPECT_FALSE(TokenLayout::version_named("hetuav-tokens-v3"));
+  const auto v2 = TokenLayout::of(hetuav::TokenVersion::kV2, hetuav::ModelParams{});
+  EXPECT_EQ(v2.name(), "hetuav-tokens-v2");
+  EXPECT_EQ(v2.features(), 15);
+  EXPECT_DOUBLE_EQ(v2.speed_scale_mps, hetuav::ModelParams{}.v_max_mps);
+  // swarm_state turns previous moves into velocities (move = level * 5 + direction).
+  const auto sc = hetuav::make_builtin_scenario("paper-4uav");
+  const auto st = hetuav::swarm_state(
+      sc, {sc.uavs[0].position, sc.uavs[1].position, sc.uavs[2].position, sc.uavs[3].position},
+      {4 * 5 + 3, 0, 4, 1 * 5 + 2});
+  EXPECT_DOUBLE_EQ(st.previous_velocity_mps[0].x(), sc.params.v_max_mps);   // top speed, +x
+  EXPECT_DOUBLE_EQ(st.previous_velocity_mps[1].norm(), 0.0);                // level 0 hovers
+  EXPECT_DOUBLE_EQ(st.previous_velocity_mps[2].norm(), 0.0);                // still
+  EXPECT_DOUBLE_EQ(st.previous_velocity_mps[3].x(), -sc.params.v_min_mps);  // level 1, -x
+  EXPECT_THROW(
+      hetuav::swarm_state(
+          sc, {sc.uavs[0].position, sc.uavs[1].position, sc.uavs[2].position, sc.uavs[3].position},
+          {0}),
+      std::invalid_argument);
 }
 
 TEST(PolicyFile, LoadsAndReproducesTheNumpyReference) {
@@ -191,6 +285,31 @@ TEST(PolicyFile, RefusesACodebookTheServiceDoesNotHave) {
       << head;
 }
 
+// A v2 policy: the NumPy reference on 15-feature tokens (the loader checks its test vectors);
+// a layout the service does not know, or one whose width is not the architecture's, is refused.
+TEST(PolicyFile, LoadsAV2PolicyAndRefusesMismatchedLayouts) {
+  const auto p = hetuav::api::load_policy(kV2Manifest);
+  EXPECT_EQ(p.layout.version, hetuav::TokenVersion::kV2);
+  EXPECT_EQ(p.config.features, 15);
+  EXPECT_DOUBLE_EQ(p.layout.speed_scale_mps, 25.0);
+  EXPECT_EQ(hetuav::api::load_policy(kManifest).layout.version, hetuav::TokenVersion::kV1);
+  const auto unknown =
+      refusal([](std::string&, json& m) { m["observation"]["layout"] = "hetuav-tokens-v9"; });
+  EXPECT_NE(unknown.find("unknown observation layout 'hetuav-tokens-v9'"), std::string::npos)
+      << unknown;
+  const auto width = refusal([](std::string&, json& m) {
+    m["observation"]["layout"] = "hetuav-tokens-v2";
+    m["observation"].erase("features");
+  });
+  EXPECT_NE(width.find("layout hetuav-tokens-v2 has 15 features, the architecture 8"),
+            std::string::npos)
+      << width;
+  const auto differ = refusal([](std::string&, json& m) { m["observation"]["features"] = 15; });
+  EXPECT_NE(differ.find("observation.features differs"), std::string::npos) << differ;
+  // A file without an observation section is v1 (the only layout before v2).
+  EXPECT_EQ(refusal([](std::string&, json& m) { m.erase("observation"); }), "accepted");
+}
+
 // Unmasked: these tests pin the actor's own choice (the safe-action rule has its own tests).
 json plan_request(const std::string& mode, int seed) {
   json j = {
@@ -251,6 +370,52 @@ TEST(Plan, ACoupledPolicyAnswersEachUavsPrecodingChoice) {
       hetuav::api::plan(hetuav::api::PolicyRegistry::load_dir(kDir),
                         hetuav::api::parse_plan_request(plan_request("greedy", 1))));
   EXPECT_EQ(movement.actions[0].codebook_entry, -1);
+}
+
+// previous_action: a v2 policy reads it (its probabilities change), a v1 policy ignores it, and
+// a move outside the policy's encoding is an error at its pointer.
+TEST(Plan, PreviousActionsReachV2TokensOnly) {
+  const auto v2 = hetuav::api::PolicyRegistry::load_dir(kV2Manifest.parent_path());
+  const auto v1 = hetuav::api::PolicyRegistry::load_dir(kDir);
+  auto run = [](const hetuav::api::PolicyRegistry& reg, json j) {
+    return hetuav::api::plan(reg, hetuav::api::parse_plan_request(j));
+  };
+  json j = plan_request("greedy", 1);
+  j["policy"] = "v2pol";
+  json moved = j;
+  moved["uavs"][1]["previous_action"] = 4 * 5 + 3;  // top speed, +x
+  const json a = run(v2, j), b = run(v2, moved);
+  EXPECT_NE(a["actions"][0]["probabilities"], b["actions"][0]["probabilities"]);
+  // Hovering is what an absent previous_action means.
+  json hovered = j;
+  for (auto& u : hovered["uavs"]) u["previous_action"] = 4;
+  EXPECT_EQ(run(v2, hovered)["actions"], a["actions"]);
+  json v1_moved = plan_request("greedy", 1);
+  v1_moved["uavs"][1]["previous_action"] = 23;
+  EXPECT_EQ(run(v1, v1_moved)["actions"], run(v1, plan_request("greedy", 1))["actions"]);
+  // The client sends what it was given.
+  auto req = hetuav::api::parse_plan_request(moved);
+  EXPECT_EQ(req.previous_actions, (std::vector<int>{-1, 23, -1, -1}));
+  EXPECT_EQ(hetuav::api::plan_request_json(req)["uavs"][1]["previous_action"], 23);
+  EXPECT_FALSE(hetuav::api::plan_request_json(req)["uavs"][0].contains("previous_action"));
+  // Errors: outside the encoding (25 moves), negative, not an integer.
+  moved["uavs"][1]["previous_action"] = 25;
+  try {
+    run(v2, moved);
+    ADD_FAILURE() << "accepted move 25";
+  } catch (const hetuav::api::ApiError& e) {
+    EXPECT_EQ(e.code(), hetuav::api::ErrorCode::kInvalidValue);
+    EXPECT_EQ(e.pointer(), "/uavs/1/previous_action");
+  }
+  for (const json& bad : {json(-1), json(2.5), json("east")}) {
+    moved["uavs"][1]["previous_action"] = bad;
+    try {
+      hetuav::api::parse_plan_request(moved);
+      ADD_FAILURE() << "accepted " << bad.dump();
+    } catch (const hetuav::api::ApiError& e) {
+      EXPECT_EQ(e.pointer(), "/uavs/1/previous_action") << bad.dump();
+    }
+  }
 }
 
 TEST(Plan, ErrorsCarryCodeAndPointer) {

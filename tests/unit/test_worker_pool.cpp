@@ -113,7 +113,7 @@ TEST(SwarmProbabilities, ParallelMatchesEachActorRunAlone) {
     const SwarmState s = random_swarm(rng, K, trial * 5 % 60, trial % 4);
     std::vector<std::shared_ptr<const ActorWeights>> actors;
     for (int k = 0; k < K; ++k) actors.push_back(pool_of_actors[(k + trial) % 3]);
-    swarm_probabilities(s, actors, probs, trial % 2 ? &pool : nullptr);
+    swarm_probabilities(s, actors, probs, {}, trial % 2 ? &pool : nullptr);
     ASSERT_EQ(static_cast<int>(probs.size()), K);
     for (int k = 0; k < K; ++k) {
       TokenMatrix tok;

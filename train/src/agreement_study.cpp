@@ -37,24 +37,60 @@ std::vector<NetSize> net_sizes(int actions) {
 }
 
 // The offsets of every other entity in units of the observing UAV's coverage radius instead of
-// the area side: a GT at 1 is on the coverage edge whatever the area.
+// the area side: a GT at 1 is on the coverage edge whatever the area (v1 sets).
 ImitationSet coverage_units(ImitationSet d) {
-  const std::size_t per = static_cast<std::size_t>(d.tokens) * kTokenFeatures;
+  const auto F = static_cast<std::size_t>(d.features);
+  const std::size_t per = static_cast<std::size_t>(d.tokens) * F;
   for (std::size_t i = 0; i < static_cast<std::size_t>(d.size()); ++i) {
     float* s = d.x.data() + i * per;
     const float cov = s[6];
     if (!(cov > 0.0f)) continue;
-    for (int r = 1; r < d.tokens; ++r) {
-      s[r * kTokenFeatures + 4] /= cov;
-      s[r * kTokenFeatures + 5] /= cov;
+    for (std::size_t r = 1; r < static_cast<std::size_t>(d.tokens); ++r) {
+      s[r * F + 4] /= cov;
+      s[r * F + 5] /= cov;
     }
   }
   return d;
 }
 
+// The first `keep` columns of every token (v2 sets read as v1: its first eight columns are v1's).
+ImitationSet first_columns(const ImitationSet& d, int keep) {
+  ImitationSet out(d.tokens, d.moves, keep);
+  out.y = d.y;
+  out.mask = d.mask;
+  const auto rows_total = static_cast<std::size_t>(d.size()) * static_cast<std::size_t>(d.tokens);
+  out.x.reserve(rows_total * static_cast<std::size_t>(keep));
+  for (std::size_t r = 0; r < rows_total; ++r) {
+    const float* row = d.x.data() + r * static_cast<std::size_t>(d.features);
+    out.x.insert(out.x.end(), row, row + keep);
+  }
+  return out;
+}
+
+// The set with columns [from, to) set to zero (a feature group removed, the width kept).
+ImitationSet without(ImitationSet d, int from, int to) {
+  const auto F = static_cast<std::size_t>(d.features);
+  for (std::size_t r = 0; r < d.x.size() / F; ++r)
+    for (auto c = static_cast<std::size_t>(from); c < static_cast<std::size_t>(to); ++c)
+      d.x[r * F + c] = 0.0f;
+  return d;
+}
+
+// The feature sets compared: on v1 states the v1 offsets against offsets in coverage radii; on
+// v2 states v1's columns, v2 without each of its groups, and v2 whole.
+std::vector<std::pair<std::string, ImitationSet>> feature_sets(const ImitationSet& all) {
+  if (all.features == kTokenFeatures)
+    return {{"v1 (offsets / D)", all}, {"offsets / own coverage radius", coverage_units(all)}};
+  return {{"v1 columns", first_columns(all, kTokenFeatures)},
+          {"v2 without coverage-radius offsets", without(all, 8, 10)},
+          {"v2 without previous velocities", without(all, 10, 12)},
+          {"v2 without claims and coverage flags", without(all, 12, 15)},
+          {"v2", all}};
+}
+
 ImitationSet rows(const ImitationSet& d, int from, int to) {
-  ImitationSet out(d.tokens, d.moves);
-  const std::size_t per = static_cast<std::size_t>(d.tokens) * kTokenFeatures;
+  ImitationSet out(d.tokens, d.moves, d.features);
+  const std::size_t per = static_cast<std::size_t>(d.tokens) * static_cast<std::size_t>(d.features);
   const auto f = static_cast<std::size_t>(from), t = static_cast<std::size_t>(to);
   out.x.assign(d.x.begin() + static_cast<std::ptrdiff_t>(f * per),
                d.x.begin() + static_cast<std::ptrdiff_t>(t * per));
@@ -97,8 +133,7 @@ void agreement_study(const TrainConfig& c, const fs::path& data_file, int uav, i
     throw std::invalid_argument("agreement: --holdout-from must be in 1..size - 1 (UAV " +
                                 std::to_string(uav) + " has " + std::to_string(all.size()) +
                                 " labelled states)");
-  const std::vector<std::pair<std::string, ImitationSet>> features = {
-      {"v1 (offsets / D)", all}, {"offsets / own coverage radius", coverage_units(all)}};
+  const auto features = feature_sets(all);
   std::ostringstream md;
   const ImitationSet held = rows(all, holdout_from, all.size());
   md << "UAV " << uav << ": " << holdout_from << " training states, " << held.size()
@@ -115,7 +150,9 @@ void agreement_study(const TrainConfig& c, const fs::path& data_file, int uav, i
       if (!wanted(net.name)) continue;
       progress.show("agreement: " + fname + ", " + net.name);
       torch::manual_seed(c.seed);
-      TokenNet actor(net.config);
+      ActorConfig config = net.config;
+      config.features = set.features;
+      TokenNet actor(config);
       torch::optim::Adam opt(actor->parameters(), torch::optim::AdamOptions(c.dagger_lr));
       std::mt19937_64 rng(c.seed);
       const auto t = Clock::now();

@@ -119,6 +119,7 @@ json to_json(const TrainConfig& c) {
             {"batch", c.dagger_batch},
             {"lr", c.dagger_lr},
             {"shared_actor", c.dagger_shared_actor},
+            {"observation", TokenLayout{c.dagger_observation}.name()},
             {"select_seeds", c.dagger_select_seeds},
             {"seed_base", c.dagger_seed_base}}},
           {"teachers", {{"seeds", c.teacher_seeds}, {"candidates", candidates_json(c)}}},
@@ -202,6 +203,14 @@ TrainConfig load_config(const json& file, const std::string& preset) {
     c.dagger_batch = g.at("batch").get<int>();
     c.dagger_lr = g.at("lr").get<double>();
     c.dagger_shared_actor = g.at("shared_actor").get<bool>();
+    const auto layout = g.at("observation").get<std::string>();
+    const auto version = TokenLayout::version_named(layout);
+    if (!version)
+      throw std::invalid_argument(
+          "configuration: dagger.observation must be hetuav-tokens-v1 or "
+          "hetuav-tokens-v2, got '" +
+          layout + "'");
+    c.dagger_observation = *version;
     c.dagger_select_seeds = g.at("select_seeds").get<std::vector<std::uint64_t>>();
     c.dagger_seed_base = g.at("seed_base").get<std::uint64_t>();
     const json& te = j.at("teachers");

@@ -20,7 +20,8 @@ torch::Tensor as_tensor(const std::vector<float>& v, std::vector<std::int64_t> s
 }  // namespace
 
 std::vector<int> choose_safely(const Scenario& sc, const std::vector<Vec2>& positions,
-                               const Chooser& choose, int per_move) {
+                               const std::vector<int>& previous_moves, const Chooser& choose,
+                               int per_move) {
   if (positions.size() != sc.uavs.size())
     throw std::invalid_argument("choose_safely: one position per UAV expected");
   const SafeActions safe = SafeActions::for_model(sc.params);
@@ -29,7 +30,7 @@ std::vector<int> choose_safely(const Scenario& sc, const std::vector<Vec2>& posi
   std::vector<int> actions;
   for (std::size_t k = 0; k < positions.size(); ++k) {
     safe.choices(next, k, mask);
-    const int a = choose(k, positions, mask);
+    const int a = choose(k, positions, previous_moves, mask);
     const int move = a / per_move;
     if (move < 0 || move >= safe.moves() || !mask[static_cast<std::size_t>(move)])
       throw std::logic_error("choose_safely: UAV " + std::to_string(k) +
@@ -41,7 +42,7 @@ std::vector<int> choose_safely(const Scenario& sc, const std::vector<Vec2>& posi
 }
 
 void ImitationSet::append(const ImitationSet& o) {
-  if (o.tokens != tokens || o.moves != moves)
+  if (o.tokens != tokens || o.moves != moves || o.features != features)
     throw std::invalid_argument("ImitationSet: appending a set of another shape");
   x.insert(x.end(), o.x.begin(), o.x.end());
   y.insert(y.end(), o.y.begin(), o.y.end());
@@ -51,8 +52,9 @@ void ImitationSet::append(const ImitationSet& o) {
 void ImitationSet::save(torch::serialize::OutputArchive& ar) const {
   const auto n = static_cast<std::int64_t>(size());
   ar.write("shape",
-           torch::tensor({n, static_cast<std::int64_t>(tokens), static_cast<std::int64_t>(moves)}));
-  ar.write("x", as_tensor(x, {n * tokens * kTokenFeatures}));
+           torch::tensor({n, static_cast<std::int64_t>(tokens), static_cast<std::int64_t>(moves),
+                          static_cast<std::int64_t>(features)}));
+  ar.write("x", as_tensor(x, {n * tokens * features}));
   ar.write("y", torch::tensor(y, torch::kInt64));
   std::vector<float> m(mask.begin(), mask.end());
   ar.write("mask", as_tensor(m, {n * moves}));
@@ -67,7 +69,9 @@ void ImitationSet::load(torch::serialize::InputArchive& ar) {
   const auto n = shape[0].item<std::int64_t>();
   tokens = static_cast<int>(shape[1].item<std::int64_t>());
   moves = static_cast<int>(shape[2].item<std::int64_t>());
-  if (tx.numel() != n * tokens * kTokenFeatures || ty.numel() != n || tm.numel() != n * moves)
+  // Sets saved before v2 tokens hold three sizes: they are v1's.
+  features = shape.numel() > 3 ? static_cast<int>(shape[3].item<std::int64_t>()) : kTokenFeatures;
+  if (tx.numel() != n * tokens * features || ty.numel() != n || tm.numel() != n * moves)
     throw std::runtime_error("ImitationSet: stored tensors do not match their shape");
   tx = tx.contiguous();
   ty = ty.contiguous();
@@ -78,25 +82,29 @@ void ImitationSet::load(torch::serialize::InputArchive& ar) {
 }
 
 void label_state(const Scenario& sc, const std::vector<Vec2>& positions,
-                 const std::vector<int>& teacher_moves, std::vector<ImitationSet>& data) {
+                 const std::vector<int>& previous_moves, const std::vector<int>& teacher_moves,
+                 std::vector<ImitationSet>& data, const TokenLayout& layout) {
   const std::size_t K = sc.uavs.size();
   if (teacher_moves.size() != K || data.size() != K)
     throw std::invalid_argument("label_state: one teacher move and one set per UAV expected");
-  const SwarmState s = swarm_state(sc, positions);
+  const SwarmState s = swarm_state(sc, positions, previous_moves);
   TokenMatrix tok;
   // Every UAV's row is checked before any is added, so the sets stay aligned state by state.
   std::vector<ImitationSet> rows;
-  for (const auto& d : data) rows.emplace_back(d.tokens, d.moves);
+  for (const auto& d : data) rows.emplace_back(d.tokens, d.moves, d.features);
   (void)choose_safely(
-      sc, positions, [&](std::size_t j, const std::vector<Vec2>&, const std::vector<char>& mask) {
+      sc, positions, previous_moves,
+      [&](std::size_t j, const std::vector<Vec2>&, const std::vector<int>&,
+          const std::vector<char>& mask) {
         const int move = teacher_moves[j];
         if (move < 0 || move >= static_cast<int>(mask.size()) ||
             !mask[static_cast<std::size_t>(move)])
           throw std::invalid_argument("label_state: the teacher's move of UAV " +
                                       std::to_string(j) + " is not among its safe choices");
         ImitationSet& d = rows[j];
-        encode_observation(s, static_cast<int>(j), tok);
-        if (tok.rows() != d.tokens || static_cast<int>(mask.size()) != d.moves)
+        encode_observation(s, static_cast<int>(j), tok, layout);
+        if (tok.rows() != d.tokens || tok.cols() != d.features ||
+            static_cast<int>(mask.size()) != d.moves)
           throw std::invalid_argument("label_state: the set's shape is not the scenario's");
         d.x.insert(d.x.end(), tok.data(), tok.data() + tok.size());
         d.y.push_back(move);
@@ -135,24 +143,28 @@ int rollout_and_label(const Scenario& sc, const Teacher& teacher, const Chooser&
   std::vector<Vec2> pos = jittered_starts(sc, o.start_jitter_m, o.seed);
   const int slots = o.slots > 0 ? o.slots : sc.params.slots;
   int labelled = 0;
+  std::vector<int> previous;  // none before the first move
   for (int t = 0; t < slots; ++t) {
     const std::vector<int> taught = teacher(pos);
-    label_state(sc, pos, taught, data);
+    label_state(sc, pos, previous, taught, data, o.layout);
     ++labelled;
     Rng rng = Rng::keyed({0x44414747 /* "DAGG" */, o.seed, static_cast<std::uint64_t>(t)});
     const bool by_teacher = rng.uniform() < o.beta;
-    const std::vector<int> moves = choose_safely(
-        sc, pos, [&](std::size_t k, const std::vector<Vec2>& now, const std::vector<char>& mask) {
-          if (rng.uniform() < o.epsilon) {
-            std::vector<int> allowed;
-            for (std::size_t m = 0; m < mask.size(); ++m)
-              if (mask[m]) allowed.push_back(static_cast<int>(m));
-            return allowed[static_cast<std::size_t>(
-                rng.uniform_int(0, static_cast<std::int64_t>(allowed.size()) - 1))];
-          }
-          return by_teacher ? taught[k] : student(k, now, mask);
-        });
+    const std::vector<int> moves =
+        choose_safely(sc, pos, previous,
+                      [&](std::size_t k, const std::vector<Vec2>& now,
+                          const std::vector<int>& before, const std::vector<char>& mask) {
+                        if (rng.uniform() < o.epsilon) {
+                          std::vector<int> allowed;
+                          for (std::size_t m = 0; m < mask.size(); ++m)
+                            if (mask[m]) allowed.push_back(static_cast<int>(m));
+                          return allowed[static_cast<std::size_t>(
+                              rng.uniform_int(0, static_cast<std::int64_t>(allowed.size()) - 1))];
+                        }
+                        return by_teacher ? taught[k] : student(k, now, before, mask);
+                      });
     for (std::size_t k = 0; k < pos.size(); ++k) pos[k] = safe.target(pos[k], moves[k]);
+    previous = moves;
   }
   return labelled;
 }
@@ -186,8 +198,8 @@ struct BatchTensors {
 
 BatchTensors gather(const ImitationSet& d, const std::vector<std::int64_t>& rows) {
   const auto B = static_cast<std::int64_t>(rows.size());
-  const std::int64_t per = static_cast<std::int64_t>(d.tokens) * kTokenFeatures;
-  BatchTensors b{torch::empty({B, d.tokens, kTokenFeatures}, torch::kFloat32),
+  const std::int64_t per = static_cast<std::int64_t>(d.tokens) * d.features;
+  BatchTensors b{torch::empty({B, d.tokens, d.features}, torch::kFloat32),
                  torch::empty({B}, torch::kInt64), torch::empty({B, d.moves}, torch::kBool)};
   float* x = b.x.data_ptr<float>();
   auto* y = b.y.data_ptr<std::int64_t>();

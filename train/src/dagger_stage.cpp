@@ -30,9 +30,11 @@ TeacherSpec resolve_teacher(const TrainConfig& c) {
 
 /// The team's greedy choice among the allowed moves (the student of the rollouts).
 Chooser greedy_student(const Scenario& sc, Team& team) {
-  return [&sc, &team, gen = at::detail::createCPUGenerator(0), tok = TokenMatrix()](
-             std::size_t k, const std::vector<Vec2>& pos, const std::vector<char>& mask) mutable {
-    encode_observation(swarm_state(sc, pos), static_cast<int>(k), tok);
+  return [&sc, &team, layout = TokenLayout::of(team.observation, sc.params),
+          gen = at::detail::createCPUGenerator(0), tok = TokenMatrix()](
+             std::size_t k, const std::vector<Vec2>& pos, const std::vector<int>& previous,
+             const std::vector<char>& mask) mutable {
+    encode_observation(swarm_state(sc, pos, previous), static_cast<int>(k), tok, layout);
     return team.agents[k]->act(tok, true, gen, &mask);
   };
 }
@@ -47,9 +49,10 @@ struct Round {
   double teacher_s = 0.0, train_s = 0.0;
 };
 
-std::vector<ImitationSet> empty_sets(const Scenario& sc) {
+std::vector<ImitationSet> empty_sets(const Scenario& sc, TokenVersion layout) {
   const int n = static_cast<int>(sc.uavs.size() + sc.gts.size() + sc.eves.size());
-  return std::vector<ImitationSet>(sc.uavs.size(), ImitationSet(n, ActionSpace(sc.params).size()));
+  return std::vector<ImitationSet>(sc.uavs.size(), ImitationSet(n, ActionSpace(sc.params).size(),
+                                                                TokenLayout{layout}.features()));
 }
 
 double mean_agreement(Team& team, const std::vector<ImitationSet>& sets) {
@@ -92,6 +95,8 @@ int load_data(const fs::path& path, std::vector<ImitationSet>& data) {
     data[k].load(sub);
     if (data[k].tokens != shape.tokens || data[k].moves != shape.moves)
       throw std::runtime_error(path.string() + ": labelled states of another scenario");
+    if (data[k].features != shape.features)
+      throw std::runtime_error(path.string() + ": labelled states in another token layout");
   }
   return static_cast<int>(rounds.item<std::int64_t>());
 }
@@ -113,7 +118,7 @@ std::optional<nlohmann::json> resume_best(const fs::path& dir, const TrainConfig
   std::ifstream b(dir / "best.json");
   if (!b || !fs::exists(dir / "best.pt")) return std::nullopt;
   const auto best = nlohmann::json::parse(b);
-  Team held(c.sac, K);
+  Team held(c.sac, K, 0, c.dagger_observation);
   if (held.load(dir / "best.pt", nullptr) != best.at("round").get<int>() + 1) return std::nullopt;
   return best;
 }
@@ -139,7 +144,8 @@ double greedy_reward(const TrainConfig& c, const Scenario& sc, Team& team) {
   double sum = 0.0;
   for (const std::uint64_t seed : c.dagger_select_seeds) {
     env.reset(seed);
-    while (!env.done()) env.step(team.act(sc, env.state().uav_positions, true, gen, tok));
+    while (!env.done())
+      env.step(team.act(sc, env.state().uav_positions, true, gen, tok, env.state().previous_moves));
     sum += env.totals().reward;
   }
   return sum / static_cast<double>(c.dagger_select_seeds.size());
@@ -182,13 +188,15 @@ Round play_round(const TrainConfig& c, const Scenario& sc, const Teacher& teache
   Round r;
   r.beta = round == 0 ? 1.0 : c.dagger_beta * std::pow(c.dagger_beta_decay, round - 1);
   const Chooser student = greedy_student(sc, team);
-  std::vector<ImitationSet> fresh = empty_sets(sc);
+  std::vector<ImitationSet> fresh = empty_sets(sc, team.observation);
+  const TokenLayout layout = TokenLayout::of(team.observation, sc.params);
   auto t = Clock::now();
   for (int e = 0; e < c.dagger_episodes; ++e) {
     RolloutOptions o;
     o.beta = r.beta;
     o.epsilon = c.dagger_epsilon;
     o.start_jitter_m = c.dagger_jitter_m;
+    o.layout = layout;
     o.seed = c.dagger_seed_base + 1000 * static_cast<std::uint64_t>(round) +
              static_cast<std::uint64_t>(e);
     r.new_states += rollout_and_label(sc, teacher, student, o, fresh);
@@ -203,8 +211,10 @@ Round play_round(const TrainConfig& c, const Scenario& sc, const Teacher& teache
   t = Clock::now();
   train_actors(c, team, opts, data, round, rng, progress, r.train);
   r.train_s = secs_since(t);
-  std::vector<ImitationSet> path = empty_sets(sc);
-  rollout_and_label(sc, teacher, greedy_student(sc, team), RolloutOptions{}, path);
+  std::vector<ImitationSet> path = empty_sets(sc, team.observation);
+  RolloutOptions greedy;
+  greedy.layout = layout;
+  rollout_and_label(sc, teacher, greedy_student(sc, team), greedy, path);
   r.greedy_agreement = mean_agreement(team, path);
   r.reward = greedy_reward(c, sc, team);
   return r;
@@ -218,8 +228,8 @@ void dagger(const TrainConfig& c, std::ostream& log) {
   const int K = static_cast<int>(sc.uavs.size());
   const fs::path dir = fs::path(c.out) / "dagger";
   fs::create_directories(dir);
-  Team team(c.sac, K);
-  std::vector<ImitationSet> data = empty_sets(sc);
+  Team team(c.sac, K, 0, c.dagger_observation);
+  std::vector<ImitationSet> data = empty_sets(sc, c.dagger_observation);
   int start = 0;
   const bool resume = fs::exists(dir / "checkpoint.pt") && fs::exists(dir / "data.pt");
   if (resume) {

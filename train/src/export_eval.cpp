@@ -29,10 +29,13 @@ fs::path export_policy(const TrainConfig& c, const fs::path& checkpoint, const s
   torch::serialize::InputArchive ar;  // read once: a checkpoint with buffers is ~240 MB
   ar.load_from(checkpoint.string());
   const int codebook = checkpoint_codebook(ar);
-  Team team(codebook ? coupled_sac(c, sc) : c.sac, K, codebook);
+  const TokenVersion observation = checkpoint_observation(ar);
+  Team team(codebook ? coupled_sac(c, sc) : c.sac, K, codebook, observation);
   team.load(ar, checkpoint, nullptr);
+  const TokenLayout layout = TokenLayout::of(observation, sc.params);
   api::PolicyExport p;
   p.codebook = codebook;
+  p.observation = observation;
   p.name = name;
   p.version = c.policy_version;
   p.scenario = sc.name;
@@ -53,19 +56,22 @@ fs::path export_policy(const TrainConfig& c, const fs::path& checkpoint, const s
   // smaller swarm view (fewer GTs and Eves): the engine must agree on any entity count.
   std::mt19937_64 rng(c.seed);
   std::uniform_real_distribution<double> U(0.0, sc.params.area_m);
+  std::uniform_int_distribution<int> move(0, ActionSpace(sc.params).size() - 1);
   torch::NoGradGuard ng;
   for (int k = 0; k < K; ++k) {
     for (int v = 0; v < 3; ++v) {
       std::vector<Vec2> pos;
       for (const auto& u : sc.uavs) pos.push_back(v == 0 ? u.position : Vec2(U(rng), U(rng)));
-      SwarmState s = swarm_state(sc, pos);
+      std::vector<int> previous;  // the start has none; the random views random previous moves
+      for (std::size_t j = 0; v > 0 && j < sc.uavs.size(); ++j) previous.push_back(move(rng));
+      SwarmState s = swarm_state(sc, pos, previous);
       if (v == 2) {
         s.gts.resize(std::min<std::size_t>(s.gts.size(), 5));
         s.eves.resize(std::min<std::size_t>(s.eves.size(), 1));
       }
       api::PolicyExport::TestVector tv;
       tv.agent = shared ? 0 : k;
-      encode_observation(s, k, tv.tokens);
+      encode_observation(s, k, tv.tokens, layout);
       const auto logits = team.agents[static_cast<std::size_t>(k)]
                               ->actor()
                               ->forward(tokens_tensor(tv.tokens))[0]

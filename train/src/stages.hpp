@@ -68,22 +68,43 @@ inline int checkpoint_codebook(torch::serialize::InputArchive& ar) {
   return ar.try_read("codebook", cb) ? static_cast<int>(cb.item<std::int64_t>()) : 0;
 }
 
+// The token layout stored in a checkpoint archive (v1 when it names none).
+inline TokenVersion checkpoint_observation(torch::serialize::InputArchive& ar) {
+  torch::Tensor v;
+  return ar.try_read("observation", v) && v.item<std::int64_t>() == 2 ? TokenVersion::kV2
+                                                                      : TokenVersion::kV1;
+}
+
+// The networks' input width set to the layout's (the actor's and the critics').
+inline SacConfig with_layout(SacConfig sc, TokenVersion v) {
+  sc.actor.features = sc.critic.features = TokenLayout{v}.features();
+  return sc;
+}
+
 /// One agent per UAV, saved and loaded as one archive.
 struct Team {
   std::vector<std::unique_ptr<SacAgent>> agents;
   int codebook = 0;  ///< precoding codebook size of coupled runs (0: movement actions only)
-  Team(const SacConfig& sc, int uavs, int codebook_size = 0) : codebook(codebook_size) {
-    for (int k = 0; k < uavs; ++k) agents.push_back(std::make_unique<SacAgent>(sc));
+  TokenVersion observation = TokenVersion::kV1;  ///< the token layout the actors read
+  Team(const SacConfig& sc, int uavs, int codebook_size = 0,
+       TokenVersion layout = TokenVersion::kV1)
+      : codebook(codebook_size), observation(layout) {
+    const SacConfig net = with_layout(sc, layout);
+    for (int k = 0; k < uavs; ++k) agents.push_back(std::make_unique<SacAgent>(net));
   }
-  /// Every agent's action for the swarm at `positions` (greedy or sampled), each among its safe
-  /// actions as /v1/plan chooses (choose_safely); `tok` is scratch.
+  /// Every agent's action for the swarm at `positions` after `previous_moves` (empty: none yet),
+  /// greedy or sampled, each among its safe actions as /v1/plan chooses (choose_safely); `tok`
+  /// is scratch.
   std::vector<int> act(const Scenario& sc, const std::vector<Vec2>& positions, bool greedy,
-                       torch::Generator& gen, TokenMatrix& tok) {
-    const SwarmState s = swarm_state(sc, positions);
+                       torch::Generator& gen, TokenMatrix& tok,
+                       const std::vector<int>& previous_moves = {}) {
+    const SwarmState s = swarm_state(sc, positions, previous_moves);
+    const TokenLayout layout = TokenLayout::of(observation, sc.params);
     return choose_safely(
-        sc, positions,
-        [&](std::size_t k, const std::vector<Vec2>&, const std::vector<char>& mask) {
-          encode_observation(s, static_cast<int>(k), tok);
+        sc, positions, previous_moves,
+        [&](std::size_t k, const std::vector<Vec2>&, const std::vector<int>&,
+            const std::vector<char>& mask) {
+          encode_observation(s, static_cast<int>(k), tok, layout);
           return agents[k]->act(tok, greedy, gen, &mask);
         },
         std::max(codebook, 1));
@@ -104,6 +125,7 @@ struct Team {
     ar.write("episode", torch::tensor(episode));
     ar.write("agents", torch::tensor(static_cast<std::int64_t>(agents.size())));
     ar.write("codebook", torch::tensor(static_cast<std::int64_t>(codebook)));
+    ar.write("observation", torch::tensor(static_cast<std::int64_t>(observation)));
     const fs::path tmp = path.string() + ".tmp";
     ar.save_to(tmp.string());
     fs::rename(tmp, path);
@@ -125,6 +147,10 @@ struct Team {
                                     ? ": a coupled checkpoint (movement x precoding codebook "
                                       "actions), not a movement-only run's"
                                     : ": a movement-only checkpoint, not a coupled run's"));
+    if (checkpoint_observation(ar) != observation)
+      throw std::runtime_error(path.string() + ": its actors read " +
+                               std::string(TokenLayout{checkpoint_observation(ar)}.name()) +
+                               ", this run's " + std::string(TokenLayout{observation}.name()));
     ar.read("agents", n);
     if (n.item<std::int64_t>() != static_cast<std::int64_t>(agents.size()))
       throw std::runtime_error(path.string() + ": has " + std::to_string(n.item<std::int64_t>()) +

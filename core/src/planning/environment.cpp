@@ -65,6 +65,7 @@ const EnvState& Environment::reset(std::uint64_t seed) {
   started_ = true;
   state_.slot = 0;
   state_.uav_positions.clear();
+  state_.previous_moves.clear();
   for (const auto& u : scenario_.uavs) state_.uav_positions.push_back(u.position);
   totals_ = {};
   last_precoders_.clear();
@@ -158,6 +159,7 @@ StepResult Environment::step(const std::vector<int>& action_indices) {
   totals_.reward += reward_sum / static_cast<double>(K);
 
   state_.uav_positions = r.positions;
+  state_.previous_moves = action_indices;
   ++state_.slot;
   r.done = done();
   return r;

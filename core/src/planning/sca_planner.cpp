@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "hetuav/model/association.hpp"
 #include "hetuav/model/channel.hpp"
 #include "hetuav/model/energy.hpp"
 #include "hetuav/planning/environment.hpp"
@@ -246,7 +247,6 @@ ScaPlanner::ScaPlanner(const Scenario& scenario, ScaPlannerOptions options)
     : scenario_(scenario), options_(options), space_(scenario.params) {
   options_.validate();
   scenario_.validate();
-  order_ = uavs_by_strength(scenario_);
 }
 
 namespace {
@@ -285,23 +285,17 @@ ScaPlan ScaPlanner::plan(const std::vector<Vec2>& positions) const {
   const auto& P = scenario_.params;
   ScaPlan out;
   // GT sets: strongest UAV first claims up to its capacity of the nearest unclaimed GTs.
-  out.gts.assign(K, {});
-  std::vector<bool> claimed(scenario_.gts.size(), false);
-  for (const int k : order_) {
-    std::vector<int> idx;
-    for (std::size_t i = 0; i < scenario_.gts.size(); ++i)
-      if (!claimed[i]) idx.push_back(static_cast<int>(i));
-    const Vec2 p = positions[static_cast<std::size_t>(k)];
-    std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) {
-      return (scenario_.gts[static_cast<std::size_t>(a)].position - p).squaredNorm() <
-             (scenario_.gts[static_cast<std::size_t>(b)].position - p).squaredNorm();
-    });
-    const std::size_t take = std::min(
-        idx.size(), static_cast<std::size_t>(scenario_.uavs[static_cast<std::size_t>(k)].capacity));
-    for (std::size_t j = 0; j < take; ++j) {
-      out.gts[static_cast<std::size_t>(k)].push_back(idx[j]);
-      claimed[static_cast<std::size_t>(idx[j])] = true;
+  {
+    std::vector<double> coverage;
+    std::vector<int> capacity;
+    std::vector<Vec2> gts;
+    for (const auto& u : scenario_.uavs) {
+      coverage.push_back(u.coverage_m);
+      capacity.push_back(u.capacity);
     }
+    for (const auto& g : scenario_.gts) gts.push_back(g.position);
+    ClaimScratch scratch;
+    claim_gts(positions, coverage, capacity, gts, out.gts, scratch);
   }
 
   const Surrogate s(scenario_, options_);

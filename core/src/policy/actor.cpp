@@ -12,7 +12,8 @@
 namespace hetuav {
 
 void ActorConfig::validate() const {
-  if (features != kTokenFeatures) throw std::invalid_argument("features must be 8");
+  if (features != kTokenFeatures && features != kTokenFeaturesV2)
+    throw std::invalid_argument("features must be 8 (hetuav-tokens-v1) or 15 (hetuav-tokens-v2)");
   if (d_model < 1 || heads < 1 || d_model % heads != 0)
     throw std::invalid_argument("d_model must be a positive multiple of heads");
   if (layers < 0 || layers > 64) throw std::invalid_argument("layers must be in 0..64");
@@ -263,18 +264,22 @@ ActorNetwork& thread_engine(const std::shared_ptr<const ActorWeights>& weights) 
 
 void swarm_probabilities(const SwarmState& state,
                          const std::vector<std::shared_ptr<const ActorWeights>>& actors,
-                         std::vector<VecF>& probs, WorkerPool* pool) {
+                         std::vector<VecF>& probs, const TokenLayout& layout, WorkerPool* pool) {
   const int K = static_cast<int>(state.uav_positions.size());
   if (static_cast<int>(actors.size()) != K)
     throw std::invalid_argument("swarm_probabilities: one actor per UAV is required");
-  for (const auto& a : actors)
+  for (const auto& a : actors) {
     if (!a) throw std::invalid_argument("swarm_probabilities: null actor");
+    if (a->config.features != layout.features())
+      throw std::invalid_argument(
+          "swarm_probabilities: an actor's input width is not the layout's");
+  }
   probs.resize(static_cast<std::size_t>(K));
   run_maybe_parallel(pool, K, [&](int k) {
     // Per-thread buffers that only grow: no allocation once warm.
     thread_local TokenMatrix tok;
     thread_local VecF logits;
-    const int n = encode_observation_into(state, k, tok);
+    const int n = encode_observation_into(state, k, tok, layout);
     thread_engine(actors[static_cast<std::size_t>(k)]).logits(tok.topRows(n), logits);
     softmax(logits, probs[static_cast<std::size_t>(k)]);
   });

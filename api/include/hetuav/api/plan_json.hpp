@@ -24,6 +24,10 @@ struct PlanRequest {
   bool mask = true;
   /// d_c of the safe-action rule (request member collision_m; default the model's).
   double collision_m = ModelParams{}.collision_m;
+  /// Per UAV, the move index it made in the previous slot (the last response's `action`), -1
+  /// when not given (it hovered or just started); empty: none given. v2 tokens read it as the
+  /// UAV's previous velocity; v1 policies ignore it.
+  std::vector<int> previous_actions;
 };
 
 /// Parses and validates a /v1/plan request (ApiError with the JSON pointer on failure).

@@ -28,6 +28,8 @@ struct Policy {
   std::string name, version, sha256, scenario;
   ActorConfig config;
   std::vector<double> speed_levels_mps;
+  /// The observation layout its actors read (velocities scaled by the top speed level).
+  TokenLayout layout;
   /// Coupled policies (the ISAC/MASAC baselines) also pick each UAV's precoding: the head has
   /// movements x codebook actions, index movement * codebook + entry, the entries those of
   /// hetuav/codebook.hpp. 0: movement actions only.
@@ -49,6 +51,7 @@ struct PolicyExport {
   std::string name, version, scenario;
   std::vector<double> speed_levels_mps;
   int codebook = 0;                                  ///< as Policy::codebook
+  TokenVersion observation = TokenVersion::kV1;      ///< the layout the actors read
   std::vector<int> uav_agent;                        ///< which agent drives UAV k
   std::vector<ActorWeights> agents;                  ///< all with the same config
   nlohmann::json recipe = nlohmann::json::object();  ///< how it was made (free form)

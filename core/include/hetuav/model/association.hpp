@@ -42,4 +42,18 @@ std::optional<AssignmentViolation> check_assignment(const std::vector<std::vecto
                                                     const Coverage& gt_coverage,
                                                     const std::vector<int>& capacity);
 
+/// Reused storage of claim_gts (no allocation once it has seen the largest swarm).
+struct ClaimScratch {
+  std::vector<int> order, free;
+  std::vector<char> claimed;
+};
+
+/// The planners' GT sets (the SCA planner's, and v2 observation tokens): the UAVs in order of
+/// decreasing capacity x coverage (ties by index) each claim, nearest first, up to their
+/// capacity of the GTs no earlier UAV claimed. sets[k] holds UAV k's GTs nearest first (ties by
+/// index). Throws std::invalid_argument when the per-UAV lists differ in length.
+void claim_gts(const std::vector<Vec2>& uav_positions, const std::vector<double>& coverage_m,
+               const std::vector<int>& capacity, const std::vector<Vec2>& gts,
+               std::vector<std::vector<int>>& sets, ClaimScratch& scratch);
+
 }  // namespace hetuav

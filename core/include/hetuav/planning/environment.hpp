@@ -15,6 +15,9 @@ namespace hetuav {
 struct EnvState {
   int slot = 0;  ///< slots already played
   std::vector<Vec2> uav_positions;
+  /// The action indices of the last slot played (the commanded moves, before clipping or
+  /// reversion); empty before the first.
+  std::vector<int> previous_moves;
 };
 
 struct StepResult {

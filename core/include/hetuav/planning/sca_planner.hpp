@@ -66,7 +66,6 @@ class ScaPlanner {
   Scenario scenario_;
   ScaPlannerOptions options_;
   ActionSpace space_;
-  std::vector<int> order_;  ///< claiming order: decreasing capacity x coverage
 };
 
 }  // namespace hetuav

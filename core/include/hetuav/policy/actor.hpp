@@ -103,13 +103,14 @@ ActorNetwork& thread_engine(const std::shared_ptr<const ActorWeights>& weights);
 class WorkerPool;
 
 /// One swarm decision: UAV k (0 <= k < K = state's UAV count) runs actor `actors[k]` on its own
-/// observation (encode_observation_into) and gets its action probabilities in probs[k]
-/// (resized to K; each entry keeps its storage between calls). The UAVs are spread over `pool`
-/// when given (each thread uses its own engine and token buffer), else run in the caller; the
-/// answer does not depend on which thread ran a UAV. Throws std::invalid_argument if
-/// actors.size() != K or an actor is null.
+/// observation (encode_observation_into with `layout`) and gets its action probabilities in
+/// probs[k] (resized to K; each entry keeps its storage between calls). The UAVs are spread over
+/// `pool` when given (each thread uses its own engine and token buffer), else run in the caller;
+/// the answer does not depend on which thread ran a UAV. Throws std::invalid_argument if
+/// actors.size() != K, an actor is null or its input width is not the layout's.
 void swarm_probabilities(const SwarmState& state,
                          const std::vector<std::shared_ptr<const ActorWeights>>& actors,
-                         std::vector<VecF>& probs, WorkerPool* pool = nullptr);
+                         std::vector<VecF>& probs, const TokenLayout& layout = {},
+                         WorkerPool* pool = nullptr);
 
 }  // namespace hetuav

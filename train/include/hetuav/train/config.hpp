@@ -66,6 +66,8 @@ struct TrainConfig {
   /// One actor for every UAV, trained on all their labels (heterogeneity through the self
   /// token's coverage and capacity); exported as one agent. false: one actor per UAV.
   bool dagger_shared_actor = false;
+  /// The students' token layout (dagger.observation: hetuav-tokens-v1 | hetuav-tokens-v2).
+  TokenVersion dagger_observation = TokenVersion::kV2;
   /// After every round the greedy student flies the scenario on these channel seeds (rewards
   /// from the configured precoder); the best round is kept as dagger/best.pt. Empty: no
   /// selection. Keep them apart from the seeds the policies are reported on.

@@ -26,40 +26,45 @@ namespace hetuav::train {
 /// expert's move rule both keep to them).
 using Teacher = std::function<std::vector<int>(const std::vector<Vec2>& positions)>;
 
-/// UAV k's choice given its mask of allowed moves (`positions`: the swarm where it is now).
-using Chooser = std::function<int(std::size_t k, const std::vector<Vec2>& positions,
-                                  const std::vector<char>& allowed)>;
+/// UAV k's choice given its mask of allowed moves (`positions`: the swarm where it is now,
+/// `previous_moves`: every UAV's move of the last slot, empty at an episode's start).
+using Chooser =
+    std::function<int(std::size_t k, const std::vector<Vec2>& positions,
+                      const std::vector<int>& previous_moves, const std::vector<char>& allowed)>;
 
 /// The swarm's actions, each UAV choosing among its safe choices (SafeActions::choices: the UAVs
 /// in index order, the decided ones at their next positions), as /v1/plan does. An action a
 /// moves by a / per_move (coupled actions carry a codebook entry too). Throws std::logic_error
 /// when `choose` returns a move outside the mask.
 std::vector<int> choose_safely(const Scenario& sc, const std::vector<Vec2>& positions,
-                               const Chooser& choose, int per_move = 1);
+                               const std::vector<int>& previous_moves, const Chooser& choose,
+                               int per_move = 1);
 
 /// One UAV's labelled states: its tokens, the teacher's move and the moves it could choose.
 struct ImitationSet {
   int tokens = 0;                  ///< rows per observation (UAVs + GTs + Eves of the scenario)
   int moves = 0;                   ///< size of the action space
-  std::vector<float> x;            ///< size() * tokens * kTokenFeatures, row-major
+  int features = kTokenFeatures;   ///< columns per token (the layout's)
+  std::vector<float> x;            ///< size() * tokens * features, row-major
   std::vector<std::int64_t> y;     ///< the teacher's move per state
   std::vector<std::uint8_t> mask;  ///< size() * moves: 1 where the move was allowed
 
   ImitationSet() = default;
-  ImitationSet(int tokens_per_state, int move_count)
-      : tokens(tokens_per_state), moves(move_count) {}
+  ImitationSet(int tokens_per_state, int move_count, int token_features = kTokenFeatures)
+      : tokens(tokens_per_state), moves(move_count), features(token_features) {}
   int size() const { return static_cast<int>(y.size()); }
   void append(const ImitationSet& other);  ///< throws std::invalid_argument on other shapes
   void save(torch::serialize::OutputArchive& ar) const;
   void load(torch::serialize::InputArchive& ar);
 };
 
-/// Labels one state: appends to data[k], for every UAV k, its observation at `positions`, the
-/// teacher's move teacher_moves[k] and its safe choices (the UAVs before k at the teacher's next
-/// positions). Throws std::invalid_argument when the teacher's move is not among the choices
-/// (then nothing is added).
+/// Labels one state: appends to data[k], for every UAV k, its observation (in `layout`) at
+/// `positions` after `previous_moves`, the teacher's move teacher_moves[k] and its safe choices
+/// (the UAVs before k at the teacher's next positions). Throws std::invalid_argument when the
+/// teacher's move is not among the choices (then nothing is added).
 void label_state(const Scenario& sc, const std::vector<Vec2>& positions,
-                 const std::vector<int>& teacher_moves, std::vector<ImitationSet>& data);
+                 const std::vector<int>& previous_moves, const std::vector<int>& teacher_moves,
+                 std::vector<ImitationSet>& data, const TokenLayout& layout = {});
 
 struct RolloutOptions {
   double beta = 0.0;            ///< per slot: the teacher's moves with this probability
@@ -67,6 +72,7 @@ struct RolloutOptions {
   double start_jitter_m = 0.0;  ///< starts drawn uniformly within this radius of the scenario's
   std::uint64_t seed = 0;       ///< the episode's draws (starts, mixture, exploration)
   int slots = 0;                ///< 0: the scenario's
+  TokenLayout layout;           ///< the observations' layout (the sets' features)
 };
 
 /// One episode of the mixture: every visited state (the slot's positions before the move) is
