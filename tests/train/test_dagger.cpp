@@ -327,6 +327,57 @@ TEST(Dagger, StageResumesAndExports) {
   fs::remove_all(out);
 }
 
+// Fine-tuning from the DAgger student (adapt --run finetune): it starts from dagger/best.pt in
+// the student's layout, its first episodes train the critics only, then the actor learns.
+TEST(Dagger, FinetuneStartsFromTheStudentAndWarmsTheCriticsFirst) {
+  torch::set_num_threads(1);
+  const fs::path out =
+      fs::temp_directory_path() / ("hetuav_dagger_finetune_" + std::to_string(::getpid()));
+  fs::remove_all(out);
+  nlohmann::json tiny = {
+      {"d_model", 16}, {"heads", 2}, {"layers", 1}, {"feedforward", 32}, {"mlp", {32}}};
+  nlohmann::json file = {{"out", out.string()},
+                         {"precoder", {{"method", "mrt"}}},
+                         {"dagger",
+                          {{"teacher", "heuristic"},
+                           {"iterations", 1},
+                           {"episodes", 1},
+                           {"epochs", 1},
+                           {"select_seeds", {7}}}},
+                         {"adapt", {{"episodes", 1}, {"batch", 16}, {"critic_warmup_episodes", 1}}},
+                         {"sac", {{"actor", tiny}, {"critic", tiny}, {"alpha_init", 0.02}}}};
+  std::ostringstream log;
+  EXPECT_THROW(adapt(load_config(file), "finetune", log), std::runtime_error);  // no student yet
+  dagger(load_config(file), log);
+  adapt(load_config(file), "finetune", log);
+  EXPECT_NE(log.str().find("from " + (out / "dagger" / "best.pt").string() + " (hetuav-tokens-v2)"),
+            std::string::npos)
+      << log.str();
+  auto actor0 = [&](const std::string& checkpoint) {
+    const auto m = export_policy(load_config(file), out / checkpoint, "ft", log);
+    return api::load_policy(m).agents[0]->embed_w;
+  };
+  const MatF student = actor0("dagger/best.pt");
+  EXPECT_EQ(actor0("finetune/checkpoint.pt"), student) << "the warm-up changed the actor";
+  file["adapt"]["episodes"] = 2;  // resumes; the second episode trains the actor too
+  adapt(load_config(file), "finetune", log);
+  EXPECT_NE(actor0("finetune/checkpoint.pt"), student);
+  std::ifstream csv(out / "finetune" / "adapt.csv");
+  int lines = 0;
+  for (std::string l; std::getline(csv, l);) ++lines;
+  EXPECT_EQ(lines, 3);  // header + 2 episodes
+  // The run's own temperature (alpha column), not the DAgger team's default 0.3.
+  std::ifstream again(out / "finetune" / "adapt.csv");
+  std::string header, first;
+  std::getline(again, header);
+  std::getline(again, first);
+  std::vector<std::string> cells;
+  std::stringstream row(first);
+  for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
+  EXPECT_NEAR(std::stod(cells.at(7)), 0.02, 1e-9) << first;
+  fs::remove_all(out);
+}
+
 TEST(Dagger, ConfigurationErrorsNameTheField) {
   auto error_of = [](const nlohmann::json& j) {
     try {

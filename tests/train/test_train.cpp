@@ -216,6 +216,35 @@ TEST(Replay, EachAgentGetsItsOwnTransitions) {
   }
 }
 
+// v2 replay: s reads the moves that led to it, s' the moves taken (UAV 1's velocity column).
+TEST(Replay, V2TransitionsCarryThePreviousAndTheTakenMoves) {
+  const Scenario sc = paper();
+  const int n = static_cast<int>(sc.uavs.size() + sc.gts.size() + sc.eves.size());
+  const TokenLayout v2 = TokenLayout::of(TokenVersion::kV2, sc.params);
+  std::vector<ReplayBuffer> buffers;
+  for (std::size_t k = 0; k < sc.uavs.size(); ++k) buffers.emplace_back(4, n, kTokenFeaturesV2);
+  Transition t;
+  for (const auto& u : sc.uavs) t.positions.push_back(u.position);
+  t.next_positions = t.positions;
+  const ActionSpace space(sc.params);
+  const int top_east = space.encode(4, Direction::kPlusX),
+            top_west = space.encode(4, Direction::kMinusX);
+  t.previous_actions = {4, top_east, 4, 4};
+  t.actions = {4, top_west, 4, 4};
+  t.rewards = {0, 0, 0, 0};
+  push_transitions(sc, t, buffers, v2);
+  std::mt19937_64 rng(1);
+  const Batch b = buffers[1].sample(1, rng);
+  EXPECT_EQ(b.s.size(2), kTokenFeaturesV2);
+  EXPECT_NEAR(b.s[0][0][10].item<double>(), 1.0, 1e-6);    // UAV 1 came east at the top speed
+  EXPECT_NEAR(b.s2[0][0][10].item<double>(), -1.0, 1e-6);  // and then went west
+  // v1 buffers ignore the moves.
+  std::vector<ReplayBuffer> v1;
+  for (std::size_t k = 0; k < sc.uavs.size(); ++k) v1.emplace_back(4, n, kTokenFeatures);
+  push_transitions(sc, t, v1);
+  EXPECT_EQ(v1[1].sample(1, rng).s.size(2), kTokenFeatures);
+}
+
 TEST(Replay, OneSharedBufferTakesEveryAgentsTransition) {
   const Scenario sc = paper();
   const int n = static_cast<int>(sc.uavs.size() + sc.gts.size() + sc.eves.size());

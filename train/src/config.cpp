@@ -104,7 +104,8 @@ json to_json(const TrainConfig& c) {
             {"updates_per_slot", c.updates_per_slot},
             {"buffer", c.buffer},
             {"seed_base", c.adapt_seed_base},
-            {"checkpoint_every", c.checkpoint_every}}},
+            {"checkpoint_every", c.checkpoint_every},
+            {"critic_warmup_episodes", c.critic_warmup_episodes}}},
           {"sac", c.sac},
           {"dagger",
            {{"teacher", c.teacher.planner},
@@ -189,6 +190,7 @@ TrainConfig load_config(const json& file, const std::string& preset) {
     c.buffer = a.at("buffer").get<int>();
     c.adapt_seed_base = a.at("seed_base").get<std::uint64_t>();
     c.checkpoint_every = a.at("checkpoint_every").get<int>();
+    c.critic_warmup_episodes = a.at("critic_warmup_episodes").get<int>();
     c.sac = j.at("sac").get<SacConfig>();
     const json& g = j.at("dagger");
     c.teacher.planner = g.at("teacher").get<std::string>();
@@ -250,6 +252,7 @@ void TrainConfig::validate() const {
   require(updates_per_slot >= 0, "adapt.updates_per_slot must be >= 0");
   require(buffer >= adapt_batch, "adapt.buffer must be >= adapt.batch");
   require(checkpoint_every >= 1, "adapt.checkpoint_every must be >= 1");
+  require(critic_warmup_episodes >= 0, "adapt.critic_warmup_episodes must be >= 0");
   require(!policy_name.empty(), "export.policy_name is empty");
   auto teacher_ok = [&](const TeacherSpec& t, const std::string& at) {
     try {

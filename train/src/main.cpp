@@ -80,10 +80,12 @@ int main(int argc, char** argv) {
   cli.stage("adapt", "online ISAC -> RUN/checkpoint.pt",
             [&](const TrainConfig& c) { adapt(c, run, log); })
       ->add_option("--run", run,
-                   "guided (from distilled.pt) | scratch (ISAC-S2DC) | masac (MASAC-S2DC: "
+                   "guided (from distilled.pt) | finetune (from the DAgger student, "
+                   "dagger/best.pt) | scratch (ISAC-S2DC) | masac (MASAC-S2DC: "
                    "one replay buffer shared by all UAVs) | isac-coupled | masac-coupled "
                    "(ISAC / MASAC picking precoding from the codebook, no S2DC)")
-      ->check(CLI::IsMember({"guided", "scratch", "masac", "isac-coupled", "masac-coupled"}));
+      ->check(CLI::IsMember(
+          {"guided", "finetune", "scratch", "masac", "isac-coupled", "masac-coupled"}));
   std::string checkpoint, name;
   auto* c_export = cli.stage(
       "export", "a checkpoint -> policies/NAME.{json,safetensors}", [&](const TrainConfig& c) {

@@ -170,16 +170,19 @@ std::vector<Transition> read_dataset(const std::filesystem::path& path, DatasetH
   return out;
 }
 
-void push_transitions(const Scenario& sc, const Transition& t, std::vector<ReplayBuffer>& buffers) {
-  const SwarmState s = swarm_state(sc, t.positions);
-  const SwarmState s2 = swarm_state(sc, t.next_positions);
+void push_transitions(const Scenario& sc, const Transition& t, std::vector<ReplayBuffer>& buffers,
+                      const TokenLayout& layout) {
+  // v1 tokens do not read the moves (and a coupled run's joint actions are not moves).
+  const bool v2 = layout.version == TokenVersion::kV2;
+  const SwarmState s = swarm_state(sc, t.positions, v2 ? t.previous_actions : std::vector<int>{});
+  const SwarmState s2 = swarm_state(sc, t.next_positions, v2 ? t.actions : std::vector<int>{});
   TokenMatrix a, b;
   const std::size_t K = t.actions.size();
   if (buffers.size() != 1 && buffers.size() != K)
     throw std::invalid_argument("push_transitions: need one buffer per UAV or one shared buffer");
   for (std::size_t k = 0; k < K; ++k) {
-    encode_observation(s, static_cast<int>(k), a);
-    encode_observation(s2, static_cast<int>(k), b);
+    encode_observation(s, static_cast<int>(k), a, layout);
+    encode_observation(s2, static_cast<int>(k), b, layout);
     buffers[buffers.size() == 1 ? 0 : k].push(a, t.actions[k], t.rewards[k], b, t.done);
   }
 }

@@ -66,14 +66,22 @@ SacAgent::SacAgent(const SacConfig& c)
   for (auto& p : q1t_->parameters()) p.set_requires_grad(false);
   for (auto& p : q2t_->parameters()) p.set_requires_grad(false);
   log_alpha_ = torch::full({1}, std::log(c.alpha_init), torch::requires_grad());
+  restart_learning();
+}
+
+void SacAgent::restart_learning() {
+  {
+    torch::NoGradGuard ng;
+    log_alpha_.fill_(std::log(c_.alpha_init));
+  }
   opt_actor_ = std::make_unique<torch::optim::Adam>(actor_->parameters(),
-                                                    torch::optim::AdamOptions(c.lr_actor));
+                                                    torch::optim::AdamOptions(c_.lr_actor));
   opt_q1_ = std::make_unique<torch::optim::Adam>(q1_->parameters(),
-                                                 torch::optim::AdamOptions(c.lr_critic));
+                                                 torch::optim::AdamOptions(c_.lr_critic));
   opt_q2_ = std::make_unique<torch::optim::Adam>(q2_->parameters(),
-                                                 torch::optim::AdamOptions(c.lr_critic));
+                                                 torch::optim::AdamOptions(c_.lr_critic));
   opt_alpha_ = std::make_unique<torch::optim::Adam>(std::vector<torch::Tensor>{log_alpha_},
-                                                    torch::optim::AdamOptions(c.lr_alpha));
+                                                    torch::optim::AdamOptions(c_.lr_alpha));
 }
 
 double SacAgent::alpha() const { return std::exp(log_alpha_.item<double>()); }
@@ -90,7 +98,7 @@ void step(torch::optim::Adam& opt, const torch::Tensor& loss, TokenNet* net, dou
 }
 }  // namespace
 
-UpdateStats SacAgent::update(const Batch& b, double cql_beta, bool learn_alpha) {
+UpdateStats SacAgent::update(const Batch& b, double cql_beta, bool learn_alpha, bool update_actor) {
   UpdateStats st;
   const double alpha = this->alpha();
   torch::Tensor y;
@@ -123,13 +131,13 @@ UpdateStats SacAgent::update(const Batch& b, double cql_beta, bool learn_alpha) 
   }
   const auto aloss = actor_loss(probs, logp, q1, q2, alpha);
   st.actor_loss = aloss.item<double>();
-  step(*opt_actor_, aloss, &actor_, c_.grad_clip);
+  if (update_actor) step(*opt_actor_, aloss, &actor_, c_.grad_clip);
   {
     torch::NoGradGuard ng;
     st.entropy = -(probs * logp).sum(1).mean().item<double>();
     st.agreement = (logits.argmax(1) == b.a).to(torch::kFloat32).mean().item<double>();
   }
-  if (learn_alpha)
+  if (learn_alpha && update_actor)
     step(*opt_alpha_, temperature_loss(log_alpha_, probs.detach(), logp.detach(), target_entropy()),
          nullptr, 0.0);
   soft_update(q1t_, q1_, c_.tau);

@@ -51,6 +51,9 @@ struct TrainConfig {
   int buffer = 100000;       ///< per-agent replay capacity
   std::uint64_t adapt_seed_base = 2000;
   int checkpoint_every = 10;  ///< episodes
+  /// Episodes at the start of an online run in which only the critics learn (the actor is
+  /// fixed): for a run from a trained actor (finetune from the DAgger student). 0: none.
+  int critic_warmup_episodes = 0;
   SacConfig sac;
   // dagger (distillation from the student's own states; train/include/hetuav/train/dagger.hpp)
   TeacherSpec teacher;             ///< dagger.teacher (planner name) and dagger.sca

@@ -47,6 +47,9 @@ struct Transition {
   int slot = 0;
   std::vector<Vec2> positions, next_positions;
   std::vector<int> actions;
+  /// The moves that led to `positions` (empty at an episode's start); read by v2 tokens only and
+  /// not written to dataset files (the offline datasets are v1).
+  std::vector<int> previous_actions;
   std::vector<double> rewards;
   bool done = false;
   double r_sr = 0.0, energy_j = 0.0, objective = 0.0;
@@ -66,8 +69,10 @@ std::vector<Transition> read_dataset(const std::filesystem::path& path, DatasetH
                                      int expect_uavs = 0);
 
 /// Pushes the K per-UAV transitions of `t` into buffers[k], or all into buffers[0] when there is
-/// one shared buffer (MASAC); any other buffer count throws std::invalid_argument.
+/// one shared buffer (MASAC), the observations in `layout` (v2: s after t.previous_actions, s'
+/// after t.actions, which must then be movements); any other buffer count throws
+/// std::invalid_argument.
 void push_transitions(const Scenario& scenario, const Transition& t,
-                      std::vector<ReplayBuffer>& buffers);
+                      std::vector<ReplayBuffer>& buffers, const TokenLayout& layout = {});
 
 }  // namespace hetuav::train

@@ -60,14 +60,20 @@ struct UpdateStats {
 class SacAgent {
  public:
   explicit SacAgent(const SacConfig& config);
-  /// One gradient step of the critics (Bellman + cql_beta * CQL), the actor and (when
-  /// learn_alpha) the temperature; then the soft target update.
-  UpdateStats update(const Batch& batch, double cql_beta, bool learn_alpha);
+  /// One gradient step of the critics (Bellman + cql_beta * CQL), the actor (unless
+  /// !update_actor: a critic warm-up under a fixed policy) and (when learn_alpha and the actor
+  /// learns) the temperature; then the soft target update.
+  UpdateStats update(const Batch& batch, double cql_beta, bool learn_alpha,
+                     bool update_actor = true);
   /// An action for one observation (n x F): argmax when greedy, else sampled with `gen`; with
   /// `allowed` (one entry per movement; an action a is movement a / (actions / movements)), only
   /// among the allowed actions.
   int act(const TokenMatrix& tokens, bool greedy, torch::Generator& gen,
           const std::vector<char>* allowed = nullptr);
+  /// The temperature back at alpha_init and fresh optimisers at the configured rates: a run that
+  /// continues from another stage's networks (which carry that stage's temperature and
+  /// optimiser state) learns at its own settings.
+  void restart_learning();
   double alpha() const;
   double target_entropy() const;
   TokenNet& actor() { return actor_; }
