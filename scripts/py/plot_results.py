@@ -187,8 +187,8 @@ def training(dirs, out):
         ax.set_xlabel("online episode")
         ax.grid(alpha=0.3)
     a1.legend(fontsize=8)
-    fig.suptitle("Online ISAC: expert-guided (from the distilled nets) vs from scratch "
-                 "(dashed: running mean of 5)")
+    fig.suptitle("Online ISAC per run (mean and spread over its training seeds; "
+                 "dashed: running mean of 5)")
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)
