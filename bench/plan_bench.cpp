@@ -3,15 +3,18 @@
 //
 // The actors have random weights of the paper's architecture (d 64, 3 layers, 4 heads, ff 256,
 // MLP 256-256-128, 25 actions): inference time does not depend on the values. One swarm
-// decision = every UAV encodes its tokens and runs its own actor.
+// decision = every UAV encodes its tokens and runs its own actor. --layout v2: the actors read
+// hetuav-tokens-v2 (15 features, the GT claims computed per UAV) after one move of every UAV.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <memory>
+#include <string>
 
 #include "hetuav/model/random.hpp"
 #include "hetuav/model/scenario.hpp"
+#include "hetuav/policy/actions.hpp"
 #include "hetuav/policy/actor.hpp"
 #include "hetuav/runtime/worker_pool.hpp"
 #ifdef HETUAV_BENCH_TORCH
@@ -31,6 +34,10 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "Threads of the parallel run (the service's default)")
       ->check(CLI::Range(1, 64))
       ->capture_default_str();
+  std::string layout_name = "v1";
+  app.add_option("--layout", layout_name, "Token layout of the actors: v1 | v2")
+      ->check(CLI::IsMember({"v1", "v2"}))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
 #ifdef HETUAV_BENCH_TORCH
   torch::set_num_threads(threads);
@@ -46,10 +53,15 @@ int main(int argc, char** argv) {
     const Scenario sc = make_builtin_scenario(name, 30);
     std::vector<Vec2> start;
     for (const auto& u : sc.uavs) start.push_back(u.position);
-    const SwarmState s = swarm_state(sc, start);
+    const TokenLayout layout =
+        TokenLayout::of(layout_name == "v2" ? TokenVersion::kV2 : TokenVersion::kV1, sc.params);
+    // After one move of every UAV (v2 reads it; v1 ignores it).
+    const SwarmState s =
+        swarm_state(sc, start, std::vector<int>(sc.uavs.size(), 2 * kDirections + 3));
+    ActorConfig config;
+    config.features = layout.features();
     std::vector<std::shared_ptr<const ActorWeights>> weights;
-    for (std::size_t k = 0; k < sc.uavs.size(); ++k)
-      weights.push_back(random_actor(ActorConfig{}, k + 1));
+    for (std::size_t k = 0; k < sc.uavs.size(); ++k) weights.push_back(random_actor(config, k + 1));
     std::vector<VecF> probs;
     float sink = 0.0f;
     // One swarm decision = swarm_probabilities (encode + actor + softmax for every UAV), as
@@ -58,7 +70,7 @@ int main(int argc, char** argv) {
       std::vector<double> ms;
       for (int r = 0; r < reps + 20; ++r) {
         const auto t0 = std::chrono::steady_clock::now();
-        swarm_probabilities(s, weights, probs, {}, pool);
+        swarm_probabilities(s, weights, probs, layout, pool);
         sink += probs[0][0];
         const double t =
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
@@ -86,7 +98,7 @@ int main(int argc, char** argv) {
       std::vector<torch::Tensor> toks;
       TokenMatrix tok;
       for (std::size_t k = 0; k < weights.size(); ++k) {
-        encode_observation(s, static_cast<int>(k), tok);
+        encode_observation(s, static_cast<int>(k), tok, layout);
         toks.push_back(train::tokens_tensor(tok));
       }
       const auto batch = torch::cat(toks, 0);

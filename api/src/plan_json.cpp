@@ -122,21 +122,24 @@ int choose_action(const VecF& probs, const char* allowed, int per_move, bool sam
 }
 
 // The request's state with each UAV's previous move as a velocity of the policy's action
-// encoding (a move outside it is an error at /uavs/k/previous_action). Without previous moves
-// the request's own state; otherwise a per-thread copy whose storage is reused.
+// encoding (a move outside it is an error at /uavs/k/previous_action, whatever the layout).
+// The request's own state when there are none or the policy's layout does not read them;
+// otherwise a per-thread copy whose storage is reused.
 const SwarmState& with_previous_velocities(const PlanRequest& req, const Policy& p) {
-  if (req.previous_actions.empty()) return req.state;
   const int moves = static_cast<int>(p.speed_levels_mps.size()) * kDirections;
+  for (std::size_t k = 0; k < req.previous_actions.size(); ++k)
+    if (req.previous_actions[k] >= moves)
+      throw ApiError(ErrorCode::kInvalidValue, "/uavs/" + std::to_string(k) + "/previous_action",
+                     "previous_action " + std::to_string(req.previous_actions[k]) +
+                         " is not a move of policy '" + p.name + "' (0.." +
+                         std::to_string(moves - 1) + ")");
+  if (req.previous_actions.empty() || p.layout.version == TokenVersion::kV1) return req.state;
   thread_local SwarmState st;
   st = req.state;
   st.previous_velocity_mps.assign(req.state.uav_positions.size(), Vec2::Zero());
   for (std::size_t k = 0; k < req.previous_actions.size(); ++k) {
     const int m = req.previous_actions[k];
     if (m < 0) continue;
-    if (m >= moves)
-      throw ApiError(ErrorCode::kInvalidValue, "/uavs/" + std::to_string(k) + "/previous_action",
-                     "previous_action " + std::to_string(m) + " is not a move of policy '" +
-                         p.name + "' (0.." + std::to_string(moves - 1) + ")");
     const auto dir = static_cast<Direction>(m % kDirections);
     const double speed = dir == Direction::kStill
                              ? 0.0

@@ -393,6 +393,8 @@ TEST(Plan, PreviousActionsReachV2TokensOnly) {
   json v1_moved = plan_request("greedy", 1);
   v1_moved["uavs"][1]["previous_action"] = 23;
   EXPECT_EQ(run(v1, v1_moved)["actions"], run(v1, plan_request("greedy", 1))["actions"]);
+  v1_moved["uavs"][1]["previous_action"] = 25;  // a v1 policy checks the range all the same
+  EXPECT_THROW(run(v1, v1_moved), hetuav::api::ApiError);
   // The client sends what it was given.
   auto req = hetuav::api::parse_plan_request(moved);
   EXPECT_EQ(req.previous_actions, (std::vector<int>{-1, 23, -1, -1}));
