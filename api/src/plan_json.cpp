@@ -126,6 +126,12 @@ int choose_action(const VecF& probs, const char* allowed, int per_move, bool sam
 // The request's own state when there are none or the policy's layout does not read them;
 // otherwise a per-thread copy whose storage is reused.
 const SwarmState& with_previous_velocities(const PlanRequest& req, const Policy& p) {
+  // A request built in code (not parsed) may hold any count: one per UAV or none.
+  if (!req.previous_actions.empty() &&
+      req.previous_actions.size() != req.state.uav_positions.size())
+    throw ApiError(ErrorCode::kInvalidValue, "/uavs",
+                   "previous_actions has " + std::to_string(req.previous_actions.size()) +
+                       " entries for " + std::to_string(req.state.uav_positions.size()) + " UAVs");
   const int moves = static_cast<int>(p.speed_levels_mps.size()) * kDirections;
   for (std::size_t k = 0; k < req.previous_actions.size(); ++k)
     if (req.previous_actions[k] >= moves)

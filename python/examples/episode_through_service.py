@@ -24,11 +24,14 @@ def main():
     sc = c.scenario(policy["scenario"])
     uavs = [dict(u) for u in sc["uavs"]]
     total = 0.0
+    previous = [None] * len(uavs)  # each UAV's last move: hetuav-tokens-v2 policies read it
     for slot in range(a.slots):
-        plan = c.plan({"policy": a.policy, "area_m": sc["params"]["area_m"], "uavs": uavs,
+        asked = [u if m is None else {**u, "previous_action": m} for u, m in zip(uavs, previous)]
+        plan = c.plan({"policy": a.policy, "area_m": sc["params"]["area_m"], "uavs": asked,
                        "gts": sc["gts"], "eves": sc["eves"]})
         for u, act in zip(uavs, plan["actions"]):
             u["position_m"] = act["next_position_m"]
+        previous = [act["action"] for act in plan["actions"]]
         answer = c.precode({"uavs": uavs, "gts": sc["gts"], "eves": sc["eves"],
                             "antennas": sc["params"]["antennas"], "channel_seed": slot,
                             "options": {"method": a.method}})

@@ -112,32 +112,42 @@ TEST(NoMalloc, SwarmProbabilitiesAfterWarmUpAllocatesNothing) {
   EXPECT_NEAR(probs[3].sum(), 1.0f, 1e-5f);
 }
 
-// v2 tokens add the GT claims (per-thread storage that only grows) and previous velocities.
+// v2 tokens add the GT claims (per-thread storage that only grows) and previous velocities:
+// after warm-up on the largest swarm, fewer UAVs and other capacities allocate nothing either.
 TEST(NoMalloc, V2SwarmProbabilitiesAfterWarmUpAllocatesNothing) {
-  const std::vector<std::shared_ptr<const ActorWeights>> actors = {
-      random_weights(1, kTokenFeaturesV2), random_weights(2, kTokenFeaturesV2),
-      random_weights(1, kTokenFeaturesV2), random_weights(3, kTokenFeaturesV2)};
-  SwarmState big = swarm(4, 100, 5), small = swarm(4, 20, 2);
-  big.previous_velocity_mps = {{25, 0}, {0, -4}, {0, 0}, {-10, 0}};
+  const auto actor = random_weights(1, kTokenFeaturesV2);
+  auto actors_for = [&](const SwarmState& s) {
+    return std::vector<std::shared_ptr<const ActorWeights>>(s.uav_positions.size(), actor);
+  };
+  SwarmState big = swarm(10, 100, 5), small = swarm(4, 20, 2), mid = swarm(6, 60, 3);
+  big.previous_velocity_mps.assign(10, Vec2(25, 0));
+  small.capacity = {50, 0, 0, 0};  // one UAV claims every GT
+  mid.capacity.assign(6, 9);
+  mid.previous_velocity_mps.assign(6, Vec2(0, -4));
+  const auto a_big = actors_for(big), a_small = actors_for(small), a_mid = actors_for(mid);
   TokenLayout v2;
   v2.version = TokenVersion::kV2;
   v2.speed_scale_mps = 25;
   std::vector<VecF> probs;
-  swarm_probabilities(big, actors, probs, v2);
+  swarm_probabilities(big, a_big, probs, v2);
   long news = 0;
   {
     CountNews count;
     Eigen::internal::set_is_malloc_allowed(false);
-    for (const SwarmState* s : {&small, &big, &small}) swarm_probabilities(*s, actors, probs, v2);
+    for (int round = 0; round < 2; ++round) {
+      swarm_probabilities(small, a_small, probs, v2);
+      swarm_probabilities(big, a_big, probs, v2);
+      swarm_probabilities(mid, a_mid, probs, v2);
+    }
     Eigen::internal::set_is_malloc_allowed(true);
     news = count.count();
   }
   EXPECT_EQ(news, 0);
-  EXPECT_NEAR(probs[3].sum(), 1.0f, 1e-5f);
+  EXPECT_NEAR(probs[5].sum(), 1.0f, 1e-5f);
   // A v1 actor under the v2 layout is refused, not run on the wrong columns.
-  EXPECT_THROW(
-      swarm_probabilities(big, {random_weights(1), actors[1], actors[2], actors[3]}, probs, v2),
-      std::invalid_argument);
+  auto mixed = a_small;
+  mixed[0] = random_weights(1);
+  EXPECT_THROW(swarm_probabilities(small, mixed, probs, v2), std::invalid_argument);
 }
 
 TEST(NoMalloc, WorkerPoolRunAllocatesNothing) {

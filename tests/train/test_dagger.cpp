@@ -345,10 +345,11 @@ TEST(Dagger, FinetuneStartsFromTheStudentAndWarmsTheCriticsFirst) {
                            {"epochs", 1},
                            {"select_seeds", {7}}}},
                          {"adapt", {{"episodes", 1}, {"batch", 16}, {"critic_warmup_episodes", 1}}},
-                         {"sac", {{"actor", tiny}, {"critic", tiny}, {"alpha_init", 0.02}}}};
+                         {"sac", {{"actor", tiny}, {"critic", tiny}}}};
   std::ostringstream log;
   EXPECT_THROW(adapt(load_config(file), "finetune", log), std::runtime_error);  // no student yet
-  dagger(load_config(file), log);
+  dagger(load_config(file), log);  // its team holds the default temperature, 0.3
+  file["sac"]["alpha_init"] = 0.02;
   adapt(load_config(file), "finetune", log);
   EXPECT_NE(log.str().find("from " + (out / "dagger" / "best.pt").string() + " (hetuav-tokens-v2)"),
             std::string::npos)

@@ -70,7 +70,7 @@ TEST(Observation, TokensFollowTheDocumentedLayout) {
 }
 
 // v2 by hand: UAV 0 at (100, 200), C 50, N 1; UAV 1 at (140, 170), C 80, N 8, its previous
-// move +x at the top speed; GTs at (120, 220) (23 m from UAV 0), (150, 170) (10 m from UAV 1)
+// move +x at the top speed; GTs at (120, 220) (28 m from UAV 0), (150, 170) (10 m from UAV 1)
 // and (300, 300); an Eve at (110, 200). Claims: UAV 1 (8 x 80 = 640 > 50) goes first and takes
 // all three GTs, up to its capacity.
 TEST(Observation, V2TokensFollowTheDocumentedLayout) {
@@ -104,6 +104,11 @@ TEST(Observation, V2TokensFollowTheDocumentedLayout) {
   EXPECT_FLOAT_EQ(t(2, 12), 0);
   EXPECT_FLOAT_EQ(t(2, 13), 1);
   EXPECT_FLOAT_EQ(t(2, 14), 1);
+  // GT 1: (-50, 30) / 50 = (-1, 0.6), claimed by UAV 1, 58 m away: outside
+  EXPECT_FLOAT_EQ(t(3, 8), -1.0f);
+  EXPECT_FLOAT_EQ(t(3, 9), 0.6f);
+  EXPECT_FLOAT_EQ(t(3, 13), 1);
+  EXPECT_FLOAT_EQ(t(3, 14), 0);
   // GT 2: (-200, -100) / 50 = (-4, -2), outside
   EXPECT_FLOAT_EQ(t(4, 8), -4.0f);
   EXPECT_FLOAT_EQ(t(4, 9), -2.0f);
@@ -131,6 +136,14 @@ TEST(Observation, V2TokensFollowTheDocumentedLayout) {
   s.capacity = {0, 0};
   hetuav::encode_observation(s, 0, t, v2);
   for (int r = 2; r < 5; ++r) EXPECT_FLOAT_EQ(t(r, 12) + t(r, 13), 0) << r;
+  // No coverage: offsets in units of D (GT 0: (-20, -20) / 400), nothing within; a velocity
+  // along y.
+  s.coverage_m[0] = 0;
+  s.previous_velocity_mps[1] = {0, -12.5};
+  hetuav::encode_observation(s, 0, t, v2);
+  EXPECT_FLOAT_EQ(t(2, 8), -0.05f);
+  EXPECT_FLOAT_EQ(t(2, 14), 0);
+  EXPECT_FLOAT_EQ(t(1, 11), -0.5f);
   // A previous velocity per UAV or none.
   s.previous_velocity_mps = {{1, 0}};
   EXPECT_THROW(hetuav::encode_observation(s, 0, t, v2), std::invalid_argument);
@@ -395,6 +408,10 @@ TEST(Plan, PreviousActionsReachV2TokensOnly) {
   EXPECT_EQ(run(v1, v1_moved)["actions"], run(v1, plan_request("greedy", 1))["actions"]);
   v1_moved["uavs"][1]["previous_action"] = 25;  // a v1 policy checks the range all the same
   EXPECT_THROW(run(v1, v1_moved), hetuav::api::ApiError);
+  // A request built in code with one previous move too many is refused, not read past its end.
+  auto built = hetuav::api::parse_plan_request(j);
+  built.previous_actions = {4, 4, 4, 4, 4};
+  EXPECT_THROW(hetuav::api::plan(v2, built), hetuav::api::ApiError);
   // The client sends what it was given.
   auto req = hetuav::api::parse_plan_request(moved);
   EXPECT_EQ(req.previous_actions, (std::vector<int>{-1, 23, -1, -1}));

@@ -68,11 +68,15 @@ inline int checkpoint_codebook(torch::serialize::InputArchive& ar) {
   return ar.try_read("codebook", cb) ? static_cast<int>(cb.item<std::int64_t>()) : 0;
 }
 
-// The token layout stored in a checkpoint archive (v1 when it names none).
+// The token layout stored in a checkpoint archive (v1 when it names none; another value is a
+// file of a newer trainer and refused).
 inline TokenVersion checkpoint_observation(torch::serialize::InputArchive& ar) {
   torch::Tensor v;
-  return ar.try_read("observation", v) && v.item<std::int64_t>() == 2 ? TokenVersion::kV2
-                                                                      : TokenVersion::kV1;
+  if (!ar.try_read("observation", v)) return TokenVersion::kV1;
+  const std::int64_t version = v.item<std::int64_t>();
+  if (version != 1 && version != 2)
+    throw std::runtime_error("checkpoint: unknown token layout version " + std::to_string(version));
+  return static_cast<TokenVersion>(version);
 }
 
 // The networks' input width set to the layout's (the actor's and the critics').

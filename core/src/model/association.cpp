@@ -97,9 +97,9 @@ std::optional<AssignmentViolation> check_assignment(const std::vector<std::vecto
   return std::nullopt;
 }
 
-void claim_gts(const std::vector<Vec2>& uavs, const std::vector<double>& coverage_m,
-               const std::vector<int>& capacity, const std::vector<Vec2>& gts,
-               std::vector<std::vector<int>>& sets, ClaimScratch& w) {
+void claim_owners(const std::vector<Vec2>& uavs, const std::vector<double>& coverage_m,
+                  const std::vector<int>& capacity, const std::vector<Vec2>& gts,
+                  std::vector<int>& owner, ClaimScratch& w) {
   const std::size_t K = uavs.size();
   if (coverage_m.size() != K || capacity.size() != K)
     throw std::invalid_argument("claim_gts: per-UAV lists differ in length");
@@ -112,25 +112,36 @@ void claim_gts(const std::vector<Vec2>& uavs, const std::vector<double>& coverag
   std::sort(w.order.begin(), w.order.end(), [&](int a, int b) {
     return strength(a) != strength(b) ? strength(a) > strength(b) : a < b;
   });
-  sets.resize(K);
-  w.claimed.assign(gts.size(), 0);
+  owner.assign(gts.size(), -1);
   for (const int k : w.order) {
-    auto& set = sets[static_cast<std::size_t>(k)];
-    set.clear();
     w.free.clear();
     for (std::size_t i = 0; i < gts.size(); ++i)
-      if (!w.claimed[i]) w.free.push_back(static_cast<int>(i));
+      if (owner[i] < 0) w.free.push_back(static_cast<int>(i));
     const Vec2 p = uavs[static_cast<std::size_t>(k)];
     auto d2 = [&](int i) { return (gts[static_cast<std::size_t>(i)] - p).squaredNorm(); };
-    std::sort(w.free.begin(), w.free.end(),
-              [&](int a, int b) { return d2(a) != d2(b) ? d2(a) < d2(b) : a < b; });
     const std::size_t take =
         std::min(w.free.size(),
                  static_cast<std::size_t>(std::max(capacity[static_cast<std::size_t>(k)], 0)));
-    for (std::size_t j = 0; j < take; ++j) {
-      set.push_back(w.free[j]);
-      w.claimed[static_cast<std::size_t>(w.free[j])] = 1;
-    }
+    // Only the nearest `take` matter: partial_sort allocates nothing.
+    std::partial_sort(w.free.begin(), w.free.begin() + static_cast<std::ptrdiff_t>(take),
+                      w.free.end(),
+                      [&](int a, int b) { return d2(a) != d2(b) ? d2(a) < d2(b) : a < b; });
+    for (std::size_t j = 0; j < take; ++j) owner[static_cast<std::size_t>(w.free[j])] = k;
+  }
+}
+
+void claim_gts(const std::vector<Vec2>& uavs, const std::vector<double>& coverage_m,
+               const std::vector<int>& capacity, const std::vector<Vec2>& gts,
+               std::vector<std::vector<int>>& sets, ClaimScratch& w) {
+  std::vector<int> owner;
+  claim_owners(uavs, coverage_m, capacity, gts, owner, w);
+  sets.assign(uavs.size(), {});
+  for (std::size_t i = 0; i < gts.size(); ++i)
+    if (owner[i] >= 0) sets[static_cast<std::size_t>(owner[i])].push_back(static_cast<int>(i));
+  for (std::size_t k = 0; k < sets.size(); ++k) {
+    auto d2 = [&](int i) { return (gts[static_cast<std::size_t>(i)] - uavs[k]).squaredNorm(); };
+    std::sort(sets[k].begin(), sets[k].end(),
+              [&](int a, int b) { return d2(a) != d2(b) ? d2(a) < d2(b) : a < b; });
   }
 }
 

@@ -274,7 +274,8 @@ void swarm_probabilities(const SwarmState& state,
       throw std::invalid_argument(
           "swarm_probabilities: an actor's input width is not the layout's");
   }
-  probs.resize(static_cast<std::size_t>(K));
+  // Never shrunk: a smaller swarm after a larger one must not free the entries' storage.
+  if (probs.size() < static_cast<std::size_t>(K)) probs.resize(static_cast<std::size_t>(K));
   run_maybe_parallel(pool, K, [&](int k) {
     // Per-thread buffers that only grow: no allocation once warm.
     thread_local TokenMatrix tok;

@@ -104,13 +104,9 @@ void encode_v2(const SwarmState& s, int k, TokenMatrix& out, const TokenLayout& 
     velocity(row++, j);
   }
   // Per-thread storage that only grows: no allocation once warm.
-  thread_local std::vector<std::vector<int>> sets;
   thread_local ClaimScratch scratch;
   thread_local std::vector<int> owner;
-  claim_gts(s.uav_positions, s.coverage_m, s.capacity, s.gts, sets, scratch);
-  owner.assign(s.gts.size(), -1);
-  for (int j = 0; j < K; ++j)
-    for (const int i : sets[static_cast<std::size_t>(j)]) owner[static_cast<std::size_t>(i)] = j;
+  claim_owners(s.uav_positions, s.coverage_m, s.capacity, s.gts, owner, scratch);
   for (std::size_t i = 0; i < s.gts.size(); ++i, ++row) {
     const Vec2 d = self - s.gts[i];
     offset(row, d);

@@ -42,10 +42,10 @@ std::optional<AssignmentViolation> check_assignment(const std::vector<std::vecto
                                                     const Coverage& gt_coverage,
                                                     const std::vector<int>& capacity);
 
-/// Reused storage of claim_gts (no allocation once it has seen the largest swarm).
+/// Reused storage of the claim rule (claim_owners allocates nothing once it has seen the largest
+/// swarm and GT count).
 struct ClaimScratch {
   std::vector<int> order, free;
-  std::vector<char> claimed;
 };
 
 /// The planners' GT sets (the SCA planner's, and v2 observation tokens): the UAVs in order of
@@ -55,5 +55,10 @@ struct ClaimScratch {
 void claim_gts(const std::vector<Vec2>& uav_positions, const std::vector<double>& coverage_m,
                const std::vector<int>& capacity, const std::vector<Vec2>& gts,
                std::vector<std::vector<int>>& sets, ClaimScratch& scratch);
+/// The same rule as who claims each GT: owner[i] = the claiming UAV, -1 for none (resized to
+/// the GT count; what the v2 tokens read, on the inference path).
+void claim_owners(const std::vector<Vec2>& uav_positions, const std::vector<double>& coverage_m,
+                  const std::vector<int>& capacity, const std::vector<Vec2>& gts,
+                  std::vector<int>& owner, ClaimScratch& scratch);
 
 }  // namespace hetuav

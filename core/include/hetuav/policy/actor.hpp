@@ -104,7 +104,8 @@ class WorkerPool;
 
 /// One swarm decision: UAV k (0 <= k < K = state's UAV count) runs actor `actors[k]` on its own
 /// observation (encode_observation_into with `layout`) and gets its action probabilities in
-/// probs[k] (resized to K; each entry keeps its storage between calls). The UAVs are spread over
+/// probs[k] (probs grows to at least K entries and never shrinks, so each entry keeps its storage
+/// between calls of any swarm size; only the first K are this decision's). The UAVs are spread over
 /// `pool` when given (each thread uses its own engine and token buffer), else run in the caller;
 /// the answer does not depend on which thread ran a UAV. Throws std::invalid_argument if
 /// actors.size() != K, an actor is null or its input width is not the layout's.
