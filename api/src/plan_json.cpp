@@ -145,12 +145,7 @@ const SwarmState& with_previous_velocities(const PlanRequest& req, const Policy&
   st.previous_velocity_mps.assign(req.state.uav_positions.size(), Vec2::Zero());
   for (std::size_t k = 0; k < req.previous_actions.size(); ++k) {
     const int m = req.previous_actions[k];
-    if (m < 0) continue;
-    const auto dir = static_cast<Direction>(m % kDirections);
-    const double speed = dir == Direction::kStill
-                             ? 0.0
-                             : p.speed_levels_mps[static_cast<std::size_t>(m / kDirections)];
-    st.previous_velocity_mps[k] = direction_vector(dir) * speed;
+    if (m >= 0) st.previous_velocity_mps[k] = move_velocity(p.speed_levels_mps, m);
   }
   return st;
 }
@@ -205,9 +200,7 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* po
     json ja;
     ja["uav"] = k;
     ja["action"] = move;
-    ja["speed_mps"] = dir == Direction::kStill
-                          ? 0.0
-                          : p->speed_levels_mps[static_cast<std::size_t>(move / kDirections)];
+    ja["speed_mps"] = move_speed(p->speed_levels_mps, move);
     ja["direction"] = std::string(direction_name(dir));
     ja["next_position_m"] = {next[static_cast<std::size_t>(k)].x(),
                              next[static_cast<std::size_t>(k)].y(), req.altitude_m};

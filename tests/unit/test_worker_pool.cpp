@@ -101,33 +101,42 @@ SwarmState random_swarm(Rng& rng, int uavs, int gts, int eves) {
 }
 
 TEST(SwarmProbabilities, ParallelMatchesEachActorRunAlone) {
-  // Reference: a fresh engine per UAV on its own encoded observation (no shared workspaces).
+  // Reference: a fresh engine per UAV on its own encoded observation (no shared workspaces), in
+  // both layouts (v2: the GT claims computed once for the swarm, the velocities set).
   constexpr float kRelTol = 1e-5f;
-  std::vector<std::shared_ptr<const ActorWeights>> pool_of_actors;
-  for (int a = 0; a < 3; ++a) pool_of_actors.push_back(random_actor(ActorConfig{}, 11 + a));
-  WorkerPool pool(2);
-  Rng rng(7);
-  std::vector<VecF> probs;
-  for (int trial = 0; trial < 20; ++trial) {
-    const int K = 1 + trial % 10;
-    const SwarmState s = random_swarm(rng, K, trial * 5 % 60, trial % 4);
-    std::vector<std::shared_ptr<const ActorWeights>> actors;
-    for (int k = 0; k < K; ++k) actors.push_back(pool_of_actors[(k + trial) % 3]);
-    swarm_probabilities(s, actors, probs, {}, trial % 2 ? &pool : nullptr);
-    ASSERT_GE(static_cast<int>(probs.size()), K);
-    for (int k = 0; k < K; ++k) {
-      TokenMatrix tok;
-      encode_observation(s, k, tok);
-      ActorNetwork net(actors[static_cast<std::size_t>(k)]);
-      VecF logits, want;
-      net.logits(tok, logits);
-      softmax(logits, want);
-      const VecF& got = probs[static_cast<std::size_t>(k)];
-      ASSERT_EQ(got.size(), want.size());
-      EXPECT_NEAR(got.sum(), 1.0f, 1e-5f);
-      for (int i = 0; i < want.size(); ++i)
-        EXPECT_NEAR(got[i], want[i], kRelTol * std::max(want[i], 1e-3f))
-            << "trial " << trial << " uav " << k << " action " << i;
+  for (const TokenVersion version : {TokenVersion::kV1, TokenVersion::kV2}) {
+    TokenLayout layout;
+    layout.version = version;
+    layout.speed_scale_mps = 25;
+    ActorConfig config;
+    config.features = layout.features();
+    std::vector<std::shared_ptr<const ActorWeights>> pool_of_actors;
+    for (int a = 0; a < 3; ++a) pool_of_actors.push_back(random_actor(config, 11 + a));
+    WorkerPool pool(2);
+    Rng rng(7);
+    std::vector<VecF> probs;
+    for (int trial = 0; trial < 20; ++trial) {
+      const int K = 1 + trial % 10;
+      SwarmState s = random_swarm(rng, K, trial * 5 % 60, trial % 4);
+      for (int k = 0; k < K; ++k) s.previous_velocity_mps.push_back({25.0 * (k % 3 - 1), 4.0 * k});
+      std::vector<std::shared_ptr<const ActorWeights>> actors;
+      for (int k = 0; k < K; ++k) actors.push_back(pool_of_actors[(k + trial) % 3]);
+      swarm_probabilities(s, actors, probs, layout, trial % 2 ? &pool : nullptr);
+      ASSERT_GE(static_cast<int>(probs.size()), K);
+      for (int k = 0; k < K; ++k) {
+        TokenMatrix tok;
+        encode_observation(s, k, tok, layout);
+        ActorNetwork net(actors[static_cast<std::size_t>(k)]);
+        VecF logits, want;
+        net.logits(tok, logits);
+        softmax(logits, want);
+        const VecF& got = probs[static_cast<std::size_t>(k)];
+        ASSERT_EQ(got.size(), want.size());
+        EXPECT_NEAR(got.sum(), 1.0f, 1e-5f);
+        for (int i = 0; i < want.size(); ++i)
+          EXPECT_NEAR(got[i], want[i], kRelTol * std::max(want[i], 1e-3f))
+              << layout.name() << " trial " << trial << " uav " << k << " action " << i;
+      }
     }
   }
 }

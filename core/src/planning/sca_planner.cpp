@@ -10,6 +10,7 @@
 #include "hetuav/model/channel.hpp"
 #include "hetuav/model/energy.hpp"
 #include "hetuav/planning/environment.hpp"
+#include "hetuav/policy/observation.hpp"
 #include "hetuav/policy/safe_actions.hpp"
 #include "nlp/nlp.hpp"
 
@@ -286,16 +287,9 @@ ScaPlan ScaPlanner::plan(const std::vector<Vec2>& positions) const {
   ScaPlan out;
   // GT sets: strongest UAV first claims up to its capacity of the nearest unclaimed GTs.
   {
-    std::vector<double> coverage;
-    std::vector<int> capacity;
-    std::vector<Vec2> gts;
-    for (const auto& u : scenario_.uavs) {
-      coverage.push_back(u.coverage_m);
-      capacity.push_back(u.capacity);
-    }
-    for (const auto& g : scenario_.gts) gts.push_back(g.position);
+    const SwarmState view = swarm_state(scenario_, positions);
     ClaimScratch scratch;
-    claim_gts(positions, coverage, capacity, gts, out.gts, scratch);
+    claim_gts(view.uav_positions, view.coverage_m, view.capacity, view.gts, out.gts, scratch);
   }
 
   const Surrogate s(scenario_, options_);

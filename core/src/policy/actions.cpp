@@ -38,6 +38,19 @@ Vec2 direction_vector(Direction d) {
   return {0.0, 0.0};
 }
 
+double move_speed(const std::vector<double>& speed_levels_mps, int move) {
+  if (move < 0) throw std::out_of_range("move " + std::to_string(move) + " is negative");
+  const auto dir = static_cast<Direction>(move % kDirections);
+  return dir == Direction::kStill
+             ? 0.0
+             : speed_levels_mps.at(static_cast<std::size_t>(move / kDirections));
+}
+
+Vec2 move_velocity(const std::vector<double>& speed_levels_mps, int move) {
+  return direction_vector(static_cast<Direction>(move % kDirections)) *
+         move_speed(speed_levels_mps, move);
+}
+
 ActionSpace::ActionSpace(const ModelParams& params) {
   if (params.speed_levels < 2) throw std::invalid_argument("speed_levels must be >= 2");
   speeds_.push_back(0.0);
@@ -56,8 +69,7 @@ Action ActionSpace::decode(int index) const {
   a.index = index;
   a.speed_level = index / kDirections;
   a.direction = static_cast<Direction>(index % kDirections);
-  a.speed_mps =
-      a.direction == Direction::kStill ? 0.0 : speeds_[static_cast<std::size_t>(a.speed_level)];
+  a.speed_mps = move_speed(speeds_, index);
   return a;
 }
 

@@ -276,11 +276,20 @@ void swarm_probabilities(const SwarmState& state,
   }
   // Never shrunk: a smaller swarm after a larger one must not free the entries' storage.
   if (probs.size() < static_cast<std::size_t>(K)) probs.resize(static_cast<std::size_t>(K));
+  // The GT claims do not depend on the observing UAV: once per decision, read by every worker.
+  // (The workers get a pointer: inside the lambda the name of a thread_local would be their
+  // own, empty, copy.)
+  thread_local std::vector<int> owner;
+  const std::vector<int>* claims = nullptr;
+  if (layout.version == TokenVersion::kV2) {
+    claim_owners(state, owner);
+    claims = &owner;
+  }
   run_maybe_parallel(pool, K, [&](int k) {
     // Per-thread buffers that only grow: no allocation once warm.
     thread_local TokenMatrix tok;
     thread_local VecF logits;
-    const int n = encode_observation_into(state, k, tok, layout);
+    const int n = encode_observation_into(state, k, tok, layout, claims);
     thread_engine(actors[static_cast<std::size_t>(k)]).logits(tok.topRows(n), logits);
     softmax(logits, probs[static_cast<std::size_t>(k)]);
   });

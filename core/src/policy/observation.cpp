@@ -51,7 +51,7 @@ SwarmState swarm_state(const Scenario& sc, const std::vector<Vec2>& positions,
   if (!previous_moves.empty()) {
     const ActionSpace space(sc.params);
     for (const int m : previous_moves) {
-      const Action a = space.decode(m);
+      const Action a = space.decode(m);  // names the move when it is not one
       s.previous_velocity_mps.push_back(direction_vector(a.direction) * a.speed_mps);
     }
   }
@@ -76,7 +76,8 @@ void check_state(const SwarmState& s, int k) {
 }
 
 // v2's columns 8..14 (v1's are written already).
-void encode_v2(const SwarmState& s, int k, TokenMatrix& out, const TokenLayout& layout) {
+void encode_v2(const SwarmState& s, int k, TokenMatrix& out, const TokenLayout& layout,
+               const std::vector<int>& owner) {
   const int K = static_cast<int>(s.uav_positions.size());
   const auto ku = static_cast<std::size_t>(k);
   const Vec2& self = s.uav_positions[ku];
@@ -103,10 +104,6 @@ void encode_v2(const SwarmState& s, int k, TokenMatrix& out, const TokenLayout& 
     offset(row, self - s.uav_positions[static_cast<std::size_t>(j)]);
     velocity(row++, j);
   }
-  // Per-thread storage that only grows: no allocation once warm.
-  thread_local ClaimScratch scratch;
-  thread_local std::vector<int> owner;
-  claim_owners(s.uav_positions, s.coverage_m, s.capacity, s.gts, owner, scratch);
   for (std::size_t i = 0; i < s.gts.size(); ++i, ++row) {
     const Vec2 d = self - s.gts[i];
     offset(row, d);
@@ -122,8 +119,14 @@ void encode_v2(const SwarmState& s, int k, TokenMatrix& out, const TokenLayout& 
 
 }  // namespace
 
-int encode_observation_into(const SwarmState& s, int k, TokenMatrix& out,
-                            const TokenLayout& layout) {
+void claim_owners(const SwarmState& s, std::vector<int>& owner) {
+  // Per-thread storage that only grows: no allocation once warm.
+  thread_local ClaimScratch scratch;
+  claim_owners(s.uav_positions, s.coverage_m, s.capacity, s.gts, owner, scratch);
+}
+
+int encode_observation_into(const SwarmState& s, int k, TokenMatrix& out, const TokenLayout& layout,
+                            const std::vector<int>* gt_owner) {
   check_state(s, k);
   const int K = static_cast<int>(s.uav_positions.size());
   const double D = s.area_m;
@@ -152,7 +155,14 @@ int encode_observation_into(const SwarmState& s, int k, TokenMatrix& out,
   };
   for (const auto& g : s.gts) ground_token(2, g);
   for (const auto& e : s.eves) ground_token(3, e);
-  if (layout.version == TokenVersion::kV2) encode_v2(s, k, out, layout);
+  if (layout.version == TokenVersion::kV2) {
+    thread_local std::vector<int> own;
+    if (!gt_owner) claim_owners(s, own);
+    const std::vector<int>& owner = gt_owner ? *gt_owner : own;
+    if (owner.size() != s.gts.size())
+      throw std::invalid_argument("encode_observation: one claim owner per GT expected");
+    encode_v2(s, k, out, layout, owner);
+  }
   return n;
 }
 

@@ -29,10 +29,7 @@ SafeActions SafeActions::for_model(const ModelParams& P) {
 }
 
 Vec2 SafeActions::target(const Vec2& p, int move) const {
-  const auto dir = static_cast<Direction>(move % kDirections);
-  const double speed =
-      dir == Direction::kStill ? 0.0 : speeds_[static_cast<std::size_t>(move / kDirections)];
-  return p + speed * slot_s_ * direction_vector(dir);
+  return p + slot_s_ * move_velocity(speeds_, move);
 }
 
 bool SafeActions::inside(const Vec2& t) const {

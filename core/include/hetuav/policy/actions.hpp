@@ -25,6 +25,13 @@ struct Action {
   bool hover() const { return speed_mps == 0.0; }
 };
 
+/// The commanded speed of move m = speed_level * 5 + direction under an encoding's speed levels
+/// (0 for the still direction): ActionSpace::decode's for its own levels, and the same rule for a
+/// policy's or the safe-action rule's list. Throws std::out_of_range for a level outside it.
+double move_speed(const std::vector<double>& speed_levels_mps, int move);
+/// That move's velocity (m/s): move_speed along its direction.
+Vec2 move_velocity(const std::vector<double>& speed_levels_mps, int move);
+
 /// Action index = speed_level * 5 + direction.
 class ActionSpace {
  public:

@@ -73,7 +73,13 @@ void encode_observation(const SwarmState& state, int k, TokenMatrix& out,
                         const TokenLayout& layout = {});
 /// The same into the first rows of `buffer`, which only ever grows (no allocation once it has
 /// seen the largest swarm); returns the token count n: the tokens are buffer.topRows(n).
+/// gt_owner (v2): who claims each GT, claim_owners(state) computed once for the whole swarm;
+/// null: computed here.
 int encode_observation_into(const SwarmState& state, int k, TokenMatrix& buffer,
-                            const TokenLayout& layout = {});
+                            const TokenLayout& layout = {},
+                            const std::vector<int>* gt_owner = nullptr);
+/// Who claims each GT of `state` (claim_owners of model/association.hpp): owner[i] is the UAV,
+/// -1 for none. The same for every UAV's view, so a swarm decision computes it once.
+void claim_owners(const SwarmState& state, std::vector<int>& owner);
 
 }  // namespace hetuav
