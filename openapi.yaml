@@ -10,13 +10,33 @@ info:
     Indices are 0-based. Every 4xx/5xx body is `application/problem+json` (RFC 9457) with a
     stable `code` and, for a bad field, the JSON `pointer` of that field. Unknown keys are
     rejected (`unknown_field`) so that typos cannot silently change a request's meaning.
+    Authentication is off by default (`scripts/run` on loopback). A server started with
+    `--api-keys-file` requires `Authorization: Bearer <key>` on every data route (401 with
+    `WWW-Authenticate` otherwise); `/livez` and `/readyz` stay open, and `/metrics` too unless
+    `--metrics-auth`. A connection beyond the server's connection limit gets 503
+    `too_many_connections` on any route and is closed.
+  contact: {name: hetuav developers, url: 'https://hetuav.dev'}
   license: {name: MIT, identifier: MIT}
 servers:
   - url: http://127.0.0.1:8080
+    description: scripts/run on loopback (plain HTTP; https with --tls-cert/--tls-key)
+tags:
+  - name: precoding
+    description: Secrecy precoders (S2DC and baselines) and their evaluation for one slot
+  - name: planning
+    description: Swarm trajectories from the loaded policies
+  - name: scenarios
+    description: The named scenarios the server ships
+  - name: health
+    description: Liveness, readiness and metrics for orchestrators and scrapers (also on --admin-port)
+security:
+  - bearerAuth: []
+  - {}
 paths:
   /v1/precode:
     post:
       operationId: precode
+      tags: [precoding]
       summary: Secrecy precoders for given positions (and channels)
       description: >
         Solves the max-min secrecy precoding problem of one slot jointly for all UAVs with the
@@ -57,6 +77,8 @@ paths:
       responses:
         '200':
           description: Precoders, rates and the solver's report
+          headers:
+            X-Request-Id: {$ref: '#/components/headers/RequestId'}
           content:
             application/json:
               schema: {$ref: '#/components/schemas/PrecodeResponse'}
@@ -65,12 +87,18 @@ paths:
         '411': {$ref: '#/components/responses/LengthRequired'}
         '413': {$ref: '#/components/responses/PayloadTooLarge'}
         '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '503': {$ref: '#/components/responses/Saturated'}
         '500': {$ref: '#/components/responses/Internal'}
   /v1/evaluate:
     post:
       operationId: evaluate
+      tags: [precoding]
       summary: Rates and F for caller-given precoders
+      description: >
+        Evaluates caller-given precoders on one slot: every GT's common and private rates, the
+        Eves' rates, the secrecy rates and the objective F, under the same model and channel
+        draw as /v1/precode (so that a precoder from elsewhere can be compared with S2DC's).
       requestBody:
         required: true
         content:
@@ -86,6 +114,8 @@ paths:
       responses:
         '200':
           description: The evaluation
+          headers:
+            X-Request-Id: {$ref: '#/components/headers/RequestId'}
           content:
             application/json:
               schema: {$ref: '#/components/schemas/EvaluateResponse'}
@@ -94,11 +124,19 @@ paths:
         '411': {$ref: '#/components/responses/LengthRequired'}
         '413': {$ref: '#/components/responses/PayloadTooLarge'}
         '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '503': {$ref: '#/components/responses/Unavailable'}
         '500': {$ref: '#/components/responses/Internal'}
   /v1/plan:
     post:
       operationId: plan
+      tags: [planning]
       summary: Each UAV's next action from a loaded policy
+      description: >
+        Runs a loaded policy's actors on the swarm's state (positions, coverage radii and
+        capacities, GTs, Eves, optionally each UAV's previous action) and answers every UAV's
+        next movement, greedy or sampled, among the safe actions (none leaves the area or comes
+        within the collision distance; the mask can be turned off). Inference only: no solver.
       requestBody:
         required: true
         content:
@@ -121,6 +159,8 @@ paths:
       responses:
         '200':
           description: One action per UAV
+          headers:
+            X-Request-Id: {$ref: '#/components/headers/RequestId'}
           content:
             application/json:
               schema: {$ref: '#/components/schemas/PlanResponse'}
@@ -130,33 +170,50 @@ paths:
         '411': {$ref: '#/components/responses/LengthRequired'}
         '413': {$ref: '#/components/responses/PayloadTooLarge'}
         '415': {$ref: '#/components/responses/UnsupportedMediaType'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '503': {$ref: '#/components/responses/Unavailable'}
         '500': {$ref: '#/components/responses/Internal'}
   /v1/policies:
     get:
       operationId: listPolicies
+      tags: [planning]
       summary: The loaded policies
+      description: >
+        Every policy the server loaded from its policies directory (reloaded atomically on
+        SIGHUP): name, version, the swarm size and action encoding it was trained for, and its
+        observation layout.
       responses:
         '200':
           description: Every policy being served (reloaded on SIGHUP)
           content:
             application/json:
               schema: {$ref: '#/components/schemas/PolicyList'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '405': {$ref: '#/components/responses/MethodNotAllowed'}
+        '503': {$ref: '#/components/responses/Unavailable'}
   /v1/scenarios:
     get:
       operationId: listScenarios
+      tags: [scenarios]
       summary: The named scenarios the server knows
+      description: Names and entity counts of the scenario files the server loaded.
       responses:
         '200':
           description: Scenario names and entity counts
           content:
             application/json:
               schema: {$ref: '#/components/schemas/ScenarioList'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '405': {$ref: '#/components/responses/MethodNotAllowed'}
+        '503': {$ref: '#/components/responses/Unavailable'}
   /v1/scenarios/{name}:
     get:
       operationId: getScenario
+      tags: [scenarios]
       summary: One named scenario (the scenario file)
+      description: >
+        The scenario file of that name: the model's parameters, the UAVs, GTs and Eves, ready to
+        be sent back as the body of /v1/precode or /v1/plan.
       parameters:
         - {name: name, in: path, required: true, schema: {type: string}}
       responses:
@@ -165,30 +222,46 @@ paths:
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Scenario'}
+        '401': {$ref: '#/components/responses/Unauthorized'}
         '404': {$ref: '#/components/responses/NotFound'}
         '405': {$ref: '#/components/responses/MethodNotAllowed'}
+        '503': {$ref: '#/components/responses/Unavailable'}
   /livez:
     get:
       operationId: livez
+      tags: [health]
       summary: Liveness (the process answers)
+      description: >
+        200 while the process serves. Never needs a key; answered while the data routes are
+        saturated (a reserve of connections beyond the limit carries health requests only).
+      security: []
       responses:
         '200':
           description: Alive
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Health'}
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
+        '503': {$ref: '#/components/responses/Unavailable'}
   /readyz:
     get:
       operationId: readyz
+      tags: [health]
       summary: Readiness (accepting traffic; fails once SIGTERM starts the drain)
+      description: >
+        200 with the solver's occupancy while the server accepts traffic; 503 `shutting_down`
+        from the moment SIGTERM starts the drain (and `too_many_connections` beyond the
+        connection limit and its reserve). Never needs a key.
+      security: []
       responses:
         '200':
           description: Ready
           content:
             application/json:
               schema: {$ref: '#/components/schemas/Ready'}
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
         '503':
-          description: Draining
+          description: Draining (shutting_down), or beyond the connection limit (too_many_connections)
           headers:
             Retry-After: {$ref: '#/components/headers/RetryAfter'}
           content:
@@ -197,7 +270,14 @@ paths:
   /metrics:
     get:
       operationId: metrics
+      tags: [health]
       summary: Prometheus metrics (text exposition format 0.0.4)
+      description: >
+        The service's counters, gauges and histograms for Prometheus. Open unless the server
+        runs with --metrics-auth (the admin port's /metrics is always open).
+      security:
+        - {}
+        - bearerAuth: []
       responses:
         '200':
           description: >
@@ -206,15 +286,32 @@ paths:
             hetuav_solves_total{method,status}, hetuav_solve_iterations_total{method},
             hetuav_solve_seconds{method}, hetuav_inference_seconds,
             hetuav_rejections_total{reason}, hetuav_policies_loaded,
-            hetuav_policy_reloads_total{result}, hetuav_ready
+            hetuav_policy_reloads_total{result}, hetuav_ready, and per port (data, admin):
+            hetuav_connections_open, hetuav_connections_reserve_open, hetuav_connection_threads,
+            hetuav_connections_accepted_total, hetuav_connections_refused_total,
+            hetuav_connections_evicted_total, hetuav_connection_header_timeouts_total,
+            hetuav_connection_body_timeouts_total
           content:
             text/plain:
               schema: {type: string}
+        '401': {$ref: '#/components/responses/Unauthorized'}
+        '405': {$ref: '#/components/responses/MethodNotAllowed'}
+        '503': {$ref: '#/components/responses/Unavailable'}
 components:
+  securitySchemes:
+    bearerAuth:
+      type: http
+      scheme: bearer
+      description: >
+        An API key from the server's --api-keys-file, as `Authorization: Bearer <key>`. Only
+        when the server runs with keys; without them no route needs one.
   headers:
     RetryAfter:
       description: Seconds to wait before retrying (estimated from recent solve times)
       schema: {type: integer, minimum: 1}
+    WwwAuthenticate:
+      description: 'Bearer realm="hetuav" (with error="invalid_token" when a key was sent)'
+      schema: {type: string}
     RequestId:
       description: The caller's X-Request-Id (1-128 characters of [A-Za-z0-9._:-]) or a generated one
       schema: {type: string}
@@ -260,8 +357,26 @@ components:
       content:
         application/problem+json:
           schema: {$ref: '#/components/schemas/Problem'}
+    Unauthorized:
+      description: No API key, or not one of the server's (only when it runs with --api-keys-file)
+      headers:
+        WWW-Authenticate: {$ref: '#/components/headers/WwwAuthenticate'}
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
+    Unavailable:
+      description: >
+        The connection limit and its health reserve are full (too_many_connections; the
+        connection is closed), or the server is draining (shutting_down)
+      headers:
+        Retry-After: {$ref: '#/components/headers/RetryAfter'}
+      content:
+        application/problem+json:
+          schema: {$ref: '#/components/schemas/Problem'}
     Saturated:
-      description: Every solver worker is busy and the wait queue is full (or the wait timed out)
+      description: >
+        Every solver worker is busy and the wait queue is full, or the wait timed out
+        (solver_saturated); or the connection limit is full (too_many_connections)
       headers:
         Retry-After: {$ref: '#/components/headers/RetryAfter'}
       content:
@@ -287,7 +402,8 @@ components:
                  invalid_dimension, too_many, invalid_assignment, invalid_value,
                  unknown_scenario, unknown_policy, internal, not_found, method_not_allowed,
                  length_required, payload_too_large, unsupported_media_type, solver_saturated,
-                 shutting_down, bad_request]
+                 shutting_down, bad_request, unauthorized, request_timeout,
+                 too_many_connections]
         detail: {type: string}
         pointer: {type: string, description: JSON pointer (RFC 6901) of the offending field}
       additionalProperties: false
@@ -634,7 +750,7 @@ components:
           type: object
           required: [layout]
           properties:
-            features: {type: integer, description: columns per token (8 in v1, 15 in v2)}
+            features: {type: integer, description: 'columns per token (8 in v1, 15 in v2)'}
             layout:
               type: string
               enum: [hetuav-tokens-v1, hetuav-tokens-v2]

@@ -58,16 +58,21 @@ set(HETUAV_SERVICE_ENV
   HETUAV_TEST_POLICY_DIR=${PROJECT_BINARY_DIR}/test-policies
   HETUAV_SCENARIOS_DIR=${HETUAV_SCENARIOS_DIR}
   HETUAV_README=${PROJECT_SOURCE_DIR}/README.md)
-foreach(suite ServiceTest OverloadTest LifecycleTest ContractTest DocsTest ExamplesTest NginxTest
-    ContractProxyTest SolverFaultTest SlowClientTest RunScriptTest)
-  add_test(NAME service.${suite}
-    COMMAND /usr/bin/python3 -m unittest -v test_service.${suite}
+foreach(suite test_service.ServiceTest test_service.OverloadTest test_service.LifecycleTest
+    test_service.ContractTest test_service.DocsTest test_service.ExamplesTest
+    test_service.NginxTest test_service.ContractProxyTest test_service.SolverFaultTest
+    test_service.RunScriptTest test_connections.SlowClientTest test_connections.AdminPortTest
+    test_connections.ConnectionStormTest)
+  string(REGEX REPLACE "^[a-z_]+\\." "" name ${suite})
+  add_test(NAME service.${name}
+    COMMAND /usr/bin/python3 -m unittest -v ${suite}
     WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/service)
-  set_tests_properties(service.${suite} PROPERTIES ENVIRONMENT "${HETUAV_SERVICE_ENV}"
+  set_tests_properties(service.${name} PROPERTIES ENVIRONMENT "${HETUAV_SERVICE_ENV}"
     FIXTURES_REQUIRED test_policy TIMEOUT 300)
 endforeach()
 # Latency assertions (503 at once, probes within 100 ms) need the cores to themselves.
-set_tests_properties(service.OverloadTest service.SlowClientTest PROPERTIES RUN_SERIAL TRUE)
+set_tests_properties(service.OverloadTest service.SlowClientTest service.AdminPortTest
+  service.ConnectionStormTest PROPERTIES RUN_SERIAL TRUE)
 
 # Client library and harness against the in-process service.
 include(GoogleTest)

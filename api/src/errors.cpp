@@ -26,8 +26,12 @@ const ErrorInfo& error_info(ErrorCode c) {
       {503, "solver_saturated", "Every solver worker is busy"},
       {503, "shutting_down", "The server is shutting down"},
       {400, "bad_request", "Malformed HTTP request"},
+      {401, "unauthorized", "A valid API key is required"},
+      {408, "request_timeout", "The request did not arrive in time"},
+      {503, "too_many_connections", "The server's connection limit is reached"},
   };
-  static_assert(sizeof table / sizeof table[0] == static_cast<int>(ErrorCode::kBadRequest) + 1);
+  static_assert(sizeof table / sizeof table[0] ==
+                static_cast<int>(ErrorCode::kTooManyConnections) + 1);
   return table[static_cast<int>(c)];
 }
 

@@ -20,19 +20,24 @@ using http::t_ctx;
 using nlohmann::json;
 
 void Service::Impl::register_routes() {
-  svr.Post("/v1/precode", guarded([this](const auto& q, auto& s) { precode(q, s); }));
-  svr.Post("/v1/plan", guarded([this](const auto& q, auto& s) { plan(q, s); }));
-  svr.Post("/v1/evaluate", guarded([this](const auto& q, auto& s) { evaluate(q, s); }));
-  svr.Get("/v1/policies", guarded([this](const auto&, auto& s) {
-            send_json(s, 200, api::policies_json(*policies()));
-          }));
-  svr.Get("/v1/scenarios", guarded([this](const auto&, auto& s) { scenario_list(s); }));
-  svr.Get(R"(/v1/scenarios/[^/]+)", guarded([this](const auto& q, auto& s) { scenario(q, s); }));
-  svr.Get("/livez", [](const auto&, auto& s) { send_json(s, 200, {{"status", "ok"}}); });
-  svr.Get("/readyz", [this](const auto&, auto& s) { readiness(s); });
-  svr.Get("/metrics", [this](const auto&, auto& s) {
+  svr->Post("/v1/precode", guarded([this](const auto& q, auto& s) { precode(q, s); }));
+  svr->Post("/v1/plan", guarded([this](const auto& q, auto& s) { plan(q, s); }));
+  svr->Post("/v1/evaluate", guarded([this](const auto& q, auto& s) { evaluate(q, s); }));
+  svr->Get("/v1/policies", guarded([this](const auto&, auto& s) {
+             send_json(s, 200, api::policies_json(*policies()));
+           }));
+  svr->Get("/v1/scenarios", guarded([this](const auto&, auto& s) { scenario_list(s); }));
+  svr->Get(R"(/v1/scenarios/[^/]+)", guarded([this](const auto& q, auto& s) { scenario(q, s); }));
+  register_health(*svr);
+}
+
+void Service::Impl::register_health(httplib::Server& on) {
+  on.Get("/livez", [](const auto&, auto& s) { send_json(s, 200, {{"status", "ok"}}); });
+  on.Get("/readyz", [this](const auto&, auto& s) { readiness(s); });
+  on.Get("/metrics", [this](const auto&, auto& s) {
     s.status = 200;
-    s.set_content(metrics.render(), "text/plain; version=0.0.4; charset=utf-8");
+    s.set_content(metrics.render() + connection_metrics(),
+                  "text/plain; version=0.0.4; charset=utf-8");
   });
 }
 
@@ -40,6 +45,7 @@ void Service::Impl::register_routes() {
 // and answered 500 without leaking its text.
 Service::Impl::Fn Service::Impl::guarded(Fn fn) {
   return [this, fn = std::move(fn)](const httplib::Request& req, httplib::Response& res) {
+    ConnectionPool::handling();
     try {
       fn(req, res);
     } catch (const ApiError& e) {

@@ -51,12 +51,16 @@ void send_problem(httplib::Response& res, const ApiError& e) {
 // was not read, so the connection cannot carry another request. (httplib closes a connection
 // whose content provider reports failure once the whole body has been written.)
 void send_problem_and_close(httplib::Response& res, const ApiError& e) {
-  res.status = e.status();
+  send_and_close(res, e.status(), api::problem_json(e), "application/problem+json");
+}
+
+void send_and_close(httplib::Response& res, int status, const json& body, const char* type) {
+  res.status = status;
   res.set_header("Connection", "close");
-  auto body = std::make_shared<std::string>(body_text(api::problem_json(e)));
-  res.set_content_provider(body->size(), "application/problem+json",
-                           [body](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-                             sink.write(body->data() + offset, length);
+  auto text = std::make_shared<std::string>(body_text(body));
+  res.set_content_provider(text->size(), type,
+                           [text](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                             sink.write(text->data() + offset, length);
                              return false;  // written in full; now end the connection
                            });
 }
@@ -105,11 +109,15 @@ bool is_json_media_type(const std::string& value) {
 namespace {
 // The routes (templates; /v1/scenarios/{name} matched by prefix).
 constexpr RouteSpec kRoutes[] = {
-    {"/v1/precode", "POST", true},         {"/v1/plan", "POST", true},
-    {"/v1/evaluate", "POST", true},        {"/v1/policies", "GET, HEAD", false},
-    {"/v1/scenarios", "GET, HEAD", false}, {"/v1/scenarios/{name}", "GET, HEAD", false},
-    {"/livez", "GET, HEAD", false},        {"/readyz", "GET, HEAD", false},
-    {"/metrics", "GET, HEAD", false},
+    {"/v1/precode", "POST", true, false},
+    {"/v1/plan", "POST", true, false},
+    {"/v1/evaluate", "POST", true, false},
+    {"/v1/policies", "GET, HEAD", false, false},
+    {"/v1/scenarios", "GET, HEAD", false, false},
+    {"/v1/scenarios/{name}", "GET, HEAD", false, false},
+    {"/livez", "GET, HEAD", false, true},
+    {"/readyz", "GET, HEAD", false, true},
+    {"/metrics", "GET, HEAD", false, true},
 };
 }  // namespace
 

@@ -42,6 +42,9 @@ void send_problem(httplib::Response& res, const api::ApiError& e);
 /// Answers with a problem and closes the connection after the response: the request's body
 /// was not read, so the connection cannot carry another request.
 void send_problem_and_close(httplib::Response& res, const api::ApiError& e);
+/// The same for any JSON body and status.
+void send_and_close(httplib::Response& res, int status, const nlohmann::json& body,
+                    const char* content_type);
 
 std::string lower(std::string s);
 std::string trim(const std::string& s);
@@ -52,6 +55,7 @@ struct RouteSpec {
   const char* path;     // the template (/v1/scenarios/{name})
   const char* methods;  // the Allow header
   bool post;
+  bool health;  // /livez, /readyz, /metrics: open without a key, served on the health reserve
 };
 /// The route a path belongs to (/v1/scenarios/{name} matched by prefix), or nullptr.
 const RouteSpec* find_route(const std::string& path);

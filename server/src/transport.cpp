@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <string_view>
 
 #include "service_impl.hpp"
 
@@ -35,6 +36,7 @@ httplib::Server::HandlerResponse Service::Impl::pre_route(const httplib::Request
   metrics.requests_in_flight++;
   res.set_header("X-Request-Id", t_ctx.id);
   using HR = httplib::Server::HandlerResponse;
+  ConnectionPool::headers_done(0);
   try {
     const RouteSpec* route = find_route(req.path);
     if (route) t_ctx.route = route->path;
@@ -67,6 +69,7 @@ httplib::Server::HandlerResponse Service::Impl::pre_route(const httplib::Request
         return HR::Handled;
       }
       length = std::stoull(v);
+      if (length > 0 && length <= cfg.max_body_bytes) ConnectionPool::headers_done(length);
       if (length > cfg.max_body_bytes) {
         metrics.rejection("payload_too_large");
         send_problem_and_close(res, ApiError(ErrorCode::kPayloadTooLarge, "",
@@ -75,18 +78,40 @@ httplib::Server::HandlerResponse Service::Impl::pre_route(const httplib::Request
         return HR::Handled;
       }
     }
+    const auto reply = length > 0 ? send_problem_and_close : send_problem;
     if (!route) {
-      (length > 0 ? send_problem_and_close : send_problem)(
-          res, ApiError(ErrorCode::kNotFound, "", "no route " + req.path));
+      reply(res, ApiError(ErrorCode::kNotFound, "", "no route " + req.path));
+      return HR::Handled;
+    }
+    // A connection on the health reserve carries one health request and is closed.
+    if (ConnectionPool::on_reserve()) {
+      if (!route->health) {
+        metrics.rejection("connection_limit");
+        send_problem_and_close(
+            res, ApiError(ErrorCode::kTooManyConnections, "",
+                          "the connection limit is reached; only health routes are served "
+                          "on this connection"));
+        return HR::Handled;
+      }
+      res.set_header("Connection", "close");
+    }
+    if (!authorized(req, *route)) {
+      metrics.rejection("unauthorized");
+      const bool presented = req.has_header("Authorization");
+      res.set_header("WWW-Authenticate", presented
+                                             ? R"(Bearer realm="hetuav", error="invalid_token")"
+                                             : R"(Bearer realm="hetuav")");
+      reply(res, ApiError(ErrorCode::kUnauthorized, "",
+                          presented ? "the API key is not valid"
+                                    : "this route needs an API key: Authorization: Bearer <key>"));
       return HR::Handled;
     }
     const bool is_get = req.method == "GET" || req.method == "HEAD";
     if ((route->post && req.method != "POST") || (!route->post && !is_get)) {
       res.set_header("Allow", route->methods);
-      (length > 0 ? send_problem_and_close : send_problem)(
-          res, ApiError(ErrorCode::kMethodNotAllowed, "",
-                        req.method + " is not allowed on " + route->path +
-                            " (allowed: " + route->methods + ")"));
+      reply(res, ApiError(ErrorCode::kMethodNotAllowed, "",
+                          req.method + " is not allowed on " + route->path +
+                              " (allowed: " + route->methods + ")"));
       return HR::Handled;
     }
     if (route->post) {
@@ -134,7 +159,9 @@ void Service::Impl::on_error(const httplib::Request&, httplib::Response& res) {
   ApiError e(code, "", detail);
   json j = api::problem_json(e);
   j["status"] = res.status;
-  res.set_content(http::body_text(j), "application/problem+json");
+  // A request httplib could not read (malformed, or its headers timed out) leaves the
+  // connection's framing unknown: it is closed after the answer.
+  http::send_and_close(res, res.status, j, "application/problem+json");
 }
 
 void Service::Impl::on_logged(const httplib::Request& req, const httplib::Response& res) {
@@ -152,36 +179,118 @@ void Service::Impl::on_logged(const httplib::Request& req, const httplib::Respon
   } catch (...) {  // the logger must never throw into httplib
   }
   t_ctx = RequestContext{};
+  ConnectionPool::response_done();
+}
+
+bool Service::Impl::authorized(const httplib::Request& req, const RouteSpec& route) const {
+  const auto k = api_keys();
+  if (!k) return true;
+  if (route.health && (route.path != std::string_view("/metrics") || !cfg.metrics_auth))
+    return true;
+  const std::string token = bearer_token(req.get_header_value("Authorization"));
+  return !token.empty() && k->accepts(token);
+}
+
+std::string Service::Impl::connection_metrics() const {
+  struct Family {
+    const char* name;
+    const char* type;
+    const char* help;
+  };
+  const ConnectionPool::Stats data = pool->stats();
+  const ConnectionPool::Stats adm = admin_pool ? admin_pool->stats() : ConnectionPool::Stats{};
+  std::string out;
+  auto family = [&](const Family& f, auto value) {
+    out +=
+        std::string("# HELP ") + f.name + " " + f.help + "\n# TYPE " + f.name + " " + f.type + "\n";
+    out += std::string(f.name) + "{port=\"data\"} " + std::to_string(value(data)) + "\n";
+    if (admin_pool)
+      out += std::string(f.name) + "{port=\"admin\"} " + std::to_string(value(adm)) + "\n";
+  };
+  using S = const ConnectionPool::Stats&;
+  family({"hetuav_connections_open", "gauge", "Connections being served, each on its own thread."},
+         [](S s) { return s.open; });
+  family({"hetuav_connections_reserve_open", "gauge",
+          "Connections on the health reserve (beyond --max-connections)."},
+         [](S s) { return s.reserve_open; });
+  family({"hetuav_connection_threads", "gauge", "Connection threads alive (busy or idle)."},
+         [](S s) { return s.threads; });
+  family({"hetuav_connections_accepted_total", "counter", "Connections accepted."},
+         [](S s) { return s.accepted; });
+  family({"hetuav_connections_refused_total", "counter",
+          "Connections refused beyond the limit and the reserve (503 and close)."},
+         [](S s) { return s.refused; });
+  family({"hetuav_connections_evicted_total", "counter",
+          "Connections closed at the limit to make room: the longest waiting for headers, or "
+          "idle."},
+         [](S s) { return s.evicted; });
+  family({"hetuav_connection_header_timeouts_total", "counter",
+          "Connections closed for not sending a request's headers in time."},
+         [](S s) { return s.header_timeouts; });
+  family({"hetuav_connection_body_timeouts_total", "counter",
+          "Connections closed for not sending a request's body in time."},
+         [](S s) { return s.body_timeouts; });
+  return out;
 }
 
 void Service::Impl::setup() {
-  const int threads = cfg.http_threads;
-  svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<size_t>(threads)); };
-  svr.set_read_timeout(cfg.read_timeout_s, 0);
-  svr.set_write_timeout(cfg.write_timeout_s, 0);
-  svr.set_keep_alive_timeout(cfg.keepalive_timeout_s);
-  svr.set_keep_alive_max_count(static_cast<size_t>(cfg.keepalive_max_requests));
-  svr.set_tcp_nodelay(true);
-  svr.set_payload_max_length(cfg.max_body_bytes);
+  svr->new_task_queue = [this] { return pool->new_task_queue(); };
+  svr->set_read_timeout(cfg.read_timeout_s, 0);
+  svr->set_write_timeout(cfg.write_timeout_s, 0);
+  svr->set_keep_alive_timeout(cfg.keepalive_timeout_s);
+  svr->set_keep_alive_max_count(static_cast<size_t>(cfg.keepalive_max_requests));
+  svr->set_tcp_nodelay(true);
+  svr->set_payload_max_length(cfg.max_body_bytes);
   // SO_REUSEADDR only: no SO_REUSEPORT, so a second instance on the port fails to bind
   // instead of silently sharing it. The socket is remembered to raise the listen backlog.
-  svr.set_socket_options([this](int fd) {
+  svr->set_socket_options([this](int fd) {
     int yes = 1;
     ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
     listen_fd = fd;
   });
-  svr.set_pre_routing_handler(
+  svr->set_pre_routing_handler(
       [this](const httplib::Request& req, httplib::Response& res) { return pre_route(req, res); });
-  svr.set_error_handler(
+  svr->set_error_handler(
       [this](const httplib::Request& req, httplib::Response& res) { on_error(req, res); });
-  svr.set_exception_handler(
+  svr->set_exception_handler(
       [this](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
         log->error("[{}] exception escaped a handler", t_ctx.id);
         send_problem(res, ApiError(ErrorCode::kInternal, "", "internal error"));
       });
-  svr.set_logger(
+  svr->set_logger(
       [this](const httplib::Request& req, const httplib::Response& res) { on_logged(req, res); });
   register_routes();
+  if (admin) setup_admin();
+}
+
+void Service::Impl::setup_admin() {
+  admin->new_task_queue = [this] { return admin_pool->new_task_queue(); };
+  admin->set_read_timeout(cfg.read_timeout_s, 0);
+  admin->set_write_timeout(cfg.write_timeout_s, 0);
+  admin->set_keep_alive_timeout(cfg.keepalive_timeout_s);
+  admin->set_tcp_nodelay(true);
+  admin->set_payload_max_length(1024);
+  admin->set_socket_options([this](int fd) {
+    int yes = 1;
+    ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    admin_listen_fd = fd;
+  });
+  // Probes carry no body: anything but GET/HEAD of a health route is refused before a body.
+  admin->set_pre_routing_handler([](const httplib::Request& req, httplib::Response& res) {
+    ConnectionPool::headers_done(0);
+    const RouteSpec* route = find_route(req.path);
+    if (route && route->health && (req.method == "GET" || req.method == "HEAD"))
+      return httplib::Server::HandlerResponse::Unhandled;
+    send_problem_and_close(
+        res, ApiError(route && route->health ? ErrorCode::kMethodNotAllowed : ErrorCode::kNotFound,
+                      "", "the admin port serves GET /livez, /readyz, /metrics"));
+    return httplib::Server::HandlerResponse::Handled;
+  });
+  admin->set_error_handler(
+      [this](const httplib::Request& req, httplib::Response& res) { on_error(req, res); });
+  admin->set_logger(
+      [](const httplib::Request&, const httplib::Response&) { ConnectionPool::response_done(); });
+  register_health(*admin);
 }
 
 }  // namespace hetuav::server

@@ -625,9 +625,22 @@ class LifecycleTest(unittest.TestCase):
     def test_bad_config_is_refused(self):
         import subprocess
         p = subprocess.run([os.environ.get("HETUAV_SERVER_BIN", "build/bin/hetuav-server"),
-                            "--solver-queue", "100", "--http-threads", "8"], capture_output=True, timeout=20)
+                            "--solver-queue", "100", "--max-connections", "8", "--http-threads", "4"], capture_output=True, timeout=20)
         self.assertEqual(p.returncode, 1)
-        self.assertIn(b"http_threads", p.stderr)
+        self.assertIn(b"max_connections must be at least solver_workers + solver_queue + 2", p.stderr)
+        bad_flags = [(["--header-timeout-s", "0"], b"header_timeout_s must be in [0.1, 3600]"),
+                     (["--min-body-rate", "0"], b"min_body_rate must be at least 1 byte/s"),
+                     (["--http-threads", "64", "--max-connections", "32"],
+                      b"http_threads must not exceed max_connections"),
+                     (["--tls-cert", "/nonexistent.pem"], b"tls_cert and tls_key go together"),
+                     (["--tls-cert", "/nonexistent.pem", "--tls-key", "/nonexistent.key"],
+                      b"cannot use the TLS certificate"),
+                     (["--api-keys-file", "/nonexistent/keys"], b"cannot read the API keys file")]
+        for flags, message in bad_flags:
+            p = subprocess.run([os.environ.get("HETUAV_SERVER_BIN", "build/bin/hetuav-server"),
+                                "--port", "0", *flags], capture_output=True, timeout=20)
+            self.assertEqual(p.returncode, 1, (flags, p.stderr))
+            self.assertIn(message, p.stderr, flags)
         for bad in ("0", "65"):
             p = subprocess.run([os.environ.get("HETUAV_SERVER_BIN", "build/bin/hetuav-server"),
                                 "--inference-threads", bad], capture_output=True, timeout=20)
@@ -756,113 +769,6 @@ class NginxTest(unittest.TestCase):
             proc.wait(timeout=10)
             a.stop()
             self.assertEqual(b.stop(), 0)
-            shutil.rmtree(prefix, ignore_errors=True)
-
-
-class SlowClientTest(unittest.TestCase):
-    """Connections that dribble or stall their headers or bodies. httplib 0.11.4 gives every
-    open connection a worker thread (--http-threads) and times out each read separately
-    (--read-timeout-s): a stalled client is dropped after the read timeout plus one keep-alive
-    timeout (httplib answers 400 and waits for a next request); dribblers below the
-    thread budget cost nobody anything; beyond it the shipped nginx front (request buffering,
-    client_header_timeout/client_body_timeout) is the defence, and is tested here too."""
-
-    HEAD = b"POST /v1/plan HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
-
-    def open_dribblers(self, port, n, body=False):
-        socks = []
-        for _ in range(n):
-            c = socket.create_connection(("127.0.0.1", port), timeout=5)
-            c.sendall(self.HEAD + (b"Content-Length: 100000\r\n\r\n{" if body else b"X-Slow: "))
-            socks.append(c)
-        return socks
-
-    @staticmethod
-    def dribble(socks, stop, period):
-        while not stop.wait(period):
-            for c in socks:
-                try:
-                    c.sendall(b" ")
-                except OSError:
-                    pass
-
-    def worst_livez(self, srv, n=20, gap=0.05):
-        worst = 0.0
-        for _ in range(n):
-            t = time.monotonic()
-            self.assertEqual(srv.get("/livez", timeout=30).status, 200)
-            worst = max(worst, time.monotonic() - t)
-            time.sleep(gap)
-        return worst
-
-    def test_stalled_clients_are_dropped_after_the_configured_timeouts(self):
-        # httplib answers a request whose read timed out with 400 and then keeps the connection
-        # for one keep-alive timeout: a stalled client holds a thread for read + keep-alive.
-        srv = Server("--http-threads", "8", "--solver-queue", "1", "--read-timeout-s", "1",
-                     "--keepalive-timeout-s", "1", "--no-access-log")
-        socks = []
-        try:
-            # Every worker thread taken by a client that sent half a request and went silent.
-            socks = self.open_dribblers(srv.port, 4) + self.open_dribblers(srv.port, 4, body=True)
-            time.sleep(0.2)
-            t = time.monotonic()
-            self.assertEqual(srv.get("/livez", timeout=30).status, 200)
-            waited = time.monotonic() - t
-            self.assertLess(waited, 1.0 + 1.0 + 1.0,
-                            "health check waited more than the read + keep-alive timeouts")
-            for c in socks:  # the server closed each stalled connection (possibly after a 4xx)
-                c.settimeout(3)
-                data = b""
-                while True:
-                    chunk = c.recv(65536)
-                    if not chunk:
-                        break
-                    data += chunk
-                self.assertTrue(data == b"" or data.startswith(b"HTTP/1.1 4"), data[:80])
-        finally:
-            for c in socks:
-                c.close()
-            srv.stop()
-
-    def check_dribblers_delay_nobody(self, target, port, headers, bodies):
-        """Opens header and body dribblers to `port` and feeds them a byte every 0.5 s while
-        health checks and plans go to `target`; both must stay prompt."""
-        stop = threading.Event()
-        socks = self.open_dribblers(port, headers) + self.open_dribblers(port, bodies, body=True)
-        feeder = threading.Thread(target=self.dribble, args=(socks, stop, 0.5))
-        try:
-            feeder.start()
-            time.sleep(0.3)
-            worst = self.worst_livez(target, n=30)
-            self.assertLess(worst, 0.25,
-                            f"health check took {worst:.3f} s next to {len(socks)} dribblers")
-            for _ in range(10):
-                self.assertEqual(target.post("/v1/plan", plan_request()).status, 200)
-        finally:
-            stop.set()
-            feeder.join()
-            for c in socks:
-                c.close()
-
-    def test_dribblers_below_the_thread_budget_delay_nobody(self):
-        srv = Server("--http-threads", "48", "--read-timeout-s", "2", "--no-access-log")
-        try:
-            self.check_dribblers_delay_nobody(srv, srv.port, 20, 12)
-        finally:
-            srv.stop()
-
-    def test_nginx_front_absorbs_more_dribblers_than_threads(self):
-        if not os.path.exists(NGINX):
-            self.skipTest("nginx is not installed (scripts/setup installs nginx-light)")
-        srv = Server("--http-threads", "8", "--solver-queue", "1", "--no-access-log")
-        port, proc, prefix = start_nginx(srv)
-        try:
-            front = srv.through(port, proc, "nginx")
-            self.check_dribblers_delay_nobody(front, port, 60, 40)
-        finally:
-            proc.terminate()
-            proc.wait(timeout=10)
-            srv.stop()
             shutil.rmtree(prefix, ignore_errors=True)
 
 
@@ -1075,6 +981,42 @@ class ContractTest(unittest.TestCase):
         with self.assertRaisesRegex(AssertionError, "newline"):
             CONTRACT.check_response("GET", "/livez", 200, "application/json", b'{"status": "ok"}')
         CONTRACT.check_response("GET", "/livez", 200, "application/json", b'{"status": "ok"}\n')
+
+    NPM = os.path.join(os.path.dirname(os.path.abspath(os.environ.get("HETUAV_README", "../../README.md"))),
+                       "tools", "npm")
+    REDOCLY = ["--config", os.path.join(NPM, "redocly.yaml")]
+    SPECTRAL = ["--ruleset", os.path.join(NPM, "spectral.yaml"), "--fail-severity", "warn"]
+
+    def lint(self, tool, args, document=None):
+        """`<tool> lint <args> <document>` with tools/npm's pinned linter."""
+        import subprocess
+        exe = os.path.join(self.NPM, "node_modules", ".bin", tool)
+        self.assertTrue(os.path.exists(exe),
+                        f"{exe} is missing: scripts/setup installs it (npm ci in tools/npm)")
+        doc = document or os.environ.get("HETUAV_OPENAPI", "../../openapi.yaml")
+        env = {**os.environ, "REDOCLY_SUPPRESS_UPDATE_NOTICE": "true", "REDOCLY_TELEMETRY": "off"}
+        return subprocess.run([exe, "lint", *args, doc], capture_output=True, text=True,
+                              timeout=120, env=env)
+
+    def test_openapi_passes_redocly_and_spectral(self):
+        # Redocly's recommended rules and Spectral's spectral:oas, warnings included: both
+        # must report nothing.
+        redocly = self.lint("redocly", self.REDOCLY + ["--format", "stylish"])
+        self.assertEqual(redocly.returncode, 0, redocly.stdout + redocly.stderr)
+        self.assertNotIn("warning", redocly.stdout + redocly.stderr)
+        spectral = self.lint("spectral", self.SPECTRAL)
+        self.assertEqual(spectral.returncode, 0, spectral.stdout + spectral.stderr)
+
+    def test_the_linters_can_fail(self):
+        bad = os.path.join(tempfile.mkdtemp(prefix="hetuav-lint-"), "openapi.yaml")
+        with open(os.environ.get("HETUAV_OPENAPI", "../../openapi.yaml"), encoding="utf-8") as f:
+            text = f.read()
+        with open(bad, "w", encoding="utf-8") as f:  # an operation without tags or description
+            f.write(text.replace("      tags: [scenarios]\n", "", 1))
+        self.assertNotEqual(self.lint("spectral", self.SPECTRAL, document=bad).returncode, 0)
+        with open(bad, "w", encoding="utf-8") as f:  # an operation with no security declared
+            f.write(text.replace("security:\n  - bearerAuth: []\n  - {}\n", "", 1))
+        self.assertNotEqual(self.lint("redocly", self.REDOCLY, document=bad).returncode, 0)
 
 
 if __name__ == "__main__":

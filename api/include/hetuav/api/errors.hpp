@@ -30,6 +30,9 @@ enum class ErrorCode {
   kSaturated,             ///< 503 every solver worker busy and the queue full (Retry-After)
   kShuttingDown,          ///< 503 the server is draining (Retry-After)
   kBadRequest,            ///< 400 an HTTP-level malformed request (request line, headers)
+  kUnauthorized,          ///< 401 a data route without a valid API key (WWW-Authenticate)
+  kRequestTimeout,        ///< 408 the request's headers did not arrive in time (then closed)
+  kTooManyConnections,    ///< 503 the connection limit is reached (the connection is closed)
 };
 
 struct ErrorInfo {

@@ -18,10 +18,23 @@ struct ServerConfig {
   std::string policies_dir;        ///< policy files (default: the shipped policies/)
   std::string scenarios_dir;       ///< named scenario files (default: the shipped scenarios/)
 
-  /// HTTP worker threads. A keep-alive connection holds a thread while it is open, so this
-  /// bounds concurrent connections; it must exceed solver_workers + solver_queue so that
-  /// health checks and /v1/plan are served while every solve slot is taken.
-  int http_threads = 32;
+  /// Connections: each open connection is served by its own thread, from a pool that grows on
+  /// demand to max_connections; http_threads of them are kept when idle (more exit after 30 s).
+  int http_threads = 16;
+  /// Connections served at once. It must exceed solver_workers + solver_queue so that health
+  /// checks and /v1/plan are served while every solve slot is taken.
+  int max_connections = 1024;
+  /// Beyond max_connections, this many more connections may ask /livez, /readyz or /metrics
+  /// (anything else: 503 too_many_connections) with a 1 s header deadline; a connection beyond
+  /// those gets 503 too_many_connections at once, without a thread, and is closed.
+  int health_reserve = 16;
+  /// Total time to receive a request's headers, from the connection's accept (or from the
+  /// first byte of a keep-alive connection's next request); past it the connection is closed,
+  /// however steadily it dribbles.
+  double header_timeout_s = 5.0;
+  /// Time to receive a request's body: this plus Content-Length / min_body_rate.
+  double body_timeout_s = 5.0;
+  double min_body_rate = 65536.0;  ///< bytes per second
   /// Concurrent Ipopt-based solves (s2dc, direct). Each already spreads its starts over two
   /// threads (one process-wide helper; a solve that finds it busy runs serially), and Ipopt
   /// solves that need MUMPS (KKT order above 1500) are serialised. Scale with processes
@@ -51,6 +64,21 @@ struct ServerConfig {
   int listen_backlog = 1024;
   std::string log_level = "info";  ///< trace, debug, info, warn, error, off
   bool access_log = true;
+
+  /// The admin port: /livez, /readyz and /metrics only, on a pool of its own (8 connections),
+  /// for probes and scraping whatever the data port carries. -1: none; 0: any free port.
+  int admin_port = -1;
+  std::string admin_host;       ///< address of the admin port (empty: host)
+  std::string admin_port_file;  ///< if set, the admin port is written here once bound
+
+  /// Bearer API keys: one per line; `sha256:<64 hex>` holds a key's SHA-256, any other line is
+  /// the key itself (blank lines and lines starting with # are skipped). Empty: no
+  /// authentication. Reloaded on SIGHUP. /livez and /readyz stay open; /metrics too unless
+  /// metrics_auth.
+  std::string api_keys_file;
+  bool metrics_auth = false;
+  /// TLS on the data port (PEM files; both or neither). The admin port stays plain HTTP.
+  std::string tls_cert, tls_key;
 
   /// Throws std::invalid_argument naming the bad field.
   void validate() const;
