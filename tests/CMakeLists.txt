@@ -61,8 +61,9 @@ set(HETUAV_SERVICE_ENV
 foreach(suite test_service.ServiceTest test_service.OverloadTest test_service.LifecycleTest
     test_service.ContractTest test_service.DocsTest test_service.ExamplesTest
     test_service.NginxTest test_service.ContractProxyTest test_service.SolverFaultTest
-    test_service.RunScriptTest test_connections.SlowClientTest test_connections.AdminPortTest
-    test_connections.ConnectionStormTest)
+    test_service.RunScriptTest test_service.DeployTest test_connections.SlowClientTest test_connections.AdminPortTest
+    test_connections.ConnectionStormTest test_security.AuthTest test_security.MetricsAuthTest
+    test_security.TlsTest)
   string(REGEX REPLACE "^[a-z_]+\\." "" name ${suite})
   add_test(NAME service.${name}
     COMMAND /usr/bin/python3 -m unittest -v ${suite}
@@ -80,6 +81,7 @@ add_executable(client_tests client/test_client.cpp)
 target_link_libraries(client_tests PRIVATE hetuav_sim hetuav_server hetuav_client hetuav_testing
   hetuav_process GTest::gtest_main hetuav_warnings)
 target_compile_definitions(client_tests PRIVATE HETUAV_SCENARIOS_DIR="${HETUAV_SCENARIOS_DIR}"
+  HETUAV_TEST_TLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tls"
   HETUAV_TEST_POLICY_DIR="${PROJECT_BINARY_DIR}/test-policies")
 gtest_discover_tests(client_tests DISCOVERY_TIMEOUT 60 PROPERTIES FIXTURES_REQUIRED test_policy)
 

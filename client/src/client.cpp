@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <random>
 #include <stdexcept>
 #include <thread>
@@ -27,20 +28,29 @@ void require(bool ok, const std::string& what) {
 }
 
 struct Url {
+  bool tls = false;
   std::string host;
   int port = 80;
+  /// scheme://host:port, as httplib's client takes it ([v6] in brackets).
+  std::string origin() const {
+    const std::string h = host.find(':') != std::string::npos ? "[" + host + "]" : host;
+    return (tls ? "https://" : "http://") + h + ":" + std::to_string(port);
+  }
 };
 
 Url parse_url(const std::string& url) {
-  const std::string scheme = "http://";
-  require(url.rfind(scheme, 0) == 0, "base_url must start with http:// (got '" + url + "')");
-  std::string rest = url.substr(scheme.size());
+  const bool tls = url.rfind("https://", 0) == 0;
+  require(tls || url.rfind("http://", 0) == 0,
+          "base_url must start with http:// or https:// (got '" + url + "')");
+  std::string rest = url.substr(tls ? 8 : 7);
   if (const auto slash = rest.find('/'); slash != std::string::npos) {
     require(rest.substr(slash).find_first_not_of('/') == std::string::npos,
             "base_url must not have a path (got '" + url + "')");
     rest = rest.substr(0, slash);
   }
   Url u;
+  u.tls = tls;
+  u.port = tls ? 443 : 80;
   std::string port;
   if (!rest.empty() && rest.front() == '[') {  // [v6]:port
     const auto close = rest.find(']');
@@ -103,6 +113,10 @@ void ClientOptions::validate() const {
   require(max_retry_after_s >= 0 && max_retry_after_s <= 3600,
           "max_retry_after_s must be in [0, 3600]");
   require(retry_budget_s >= 0 && retry_budget_s <= 86400, "retry_budget_s must be in [0, 86400]");
+  require(api_key.find_first_of("\r\n") == std::string::npos,
+          "api_key must not contain a line break");
+  require(ca_cert_file.empty() || std::ifstream(ca_cert_file).good(),
+          "ca_cert_file '" + ca_cert_file + "' cannot be read");
 }
 
 std::string ClientError::message() const {
@@ -126,8 +140,13 @@ struct Client::Impl {
   std::string id_base;
 
   explicit Impl(ClientOptions o)
-      : opt((o.validate(), std::move(o))), url(parse_url(opt.base_url)), http(url.host, url.port) {
+      : opt((o.validate(), std::move(o))), url(parse_url(opt.base_url)), http(url.origin()) {
     http.set_keep_alive(true);
+    if (!opt.api_key.empty()) http.set_bearer_token_auth(opt.api_key.c_str());
+    if (url.tls) {
+      http.enable_server_certificate_verification(opt.verify_tls);
+      if (!opt.ca_cert_file.empty()) http.set_ca_cert_path(opt.ca_cert_file.c_str());
+    }
     // Headers and body go out in separate writes: without TCP_NODELAY, Nagle + the peer's
     // delayed ACK add ~40 ms to every POST.
     http.set_tcp_nodelay(true);
@@ -183,7 +202,11 @@ struct Client::Impl {
           ++stats.connection_errors;
           err.kind = ClientError::Kind::kConnection;
           err.detail = opt.base_url + path + ": " + httplib::to_string(e);
-          wait = backoff_s(attempt);
+          // A certificate that does not verify will not verify on a retry either.
+          if (e == httplib::Error::SSLServerVerification)
+            err.detail += " (the server's certificate is not trusted: see ca_cert_file)";
+          else
+            wait = backoff_s(attempt);
         }
       } else if (res->status >= 200 && res->status < 300) {
         if (raw_text) {

@@ -195,6 +195,8 @@ void prepare(SimContext& c) {
   if (c.remote) {
     ClientOptions co;
     co.base_url = o.server;
+    co.api_key = o.api_key;
+    co.ca_cert_file = o.ca_cert_file;
     c.client = std::make_shared<Client>(co);
     auto live = c.client->live();
     if (!live.ok()) throw std::runtime_error("cannot reach the service: " + live.error().message());

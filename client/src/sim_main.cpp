@@ -26,6 +26,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   auto* server =
       app.add_option("--server", o.server, "Service base URL, e.g. http://127.0.0.1:8080");
+  app.add_option("--api-key", o.api_key, "The service's API key (sent as a bearer token)")
+      ->envname("HETUAV_API_KEY");
+  app.add_option("--ca-cert", o.ca_cert_file, "https: CA certificates (PEM) to verify the service")
+      ->envname("HETUAV_CA_CERT");
   bool local = false;
   auto* loc = app.add_flag("--local", local, "Run the same loop in-process");
   server->excludes(loc);

@@ -4,6 +4,7 @@ import itertools
 import json
 import os
 import random
+import ssl
 import threading
 import time
 import urllib.parse
@@ -37,15 +38,26 @@ class Client:
     Retry-After, capped at max_retry_after_s) or a failed connection (jittered exponential
     backoff), all within retry_budget_s. A timeout is not retried: the server may still be
     solving the request, and sending it again would queue a second solve. request_id_prefix: each request carries X-Request-Id
-    "<prefix>-<pid>-<n>". One Client may be shared by threads (a connection per thread, kept
-    alive)."""
+    "<prefix>-<pid>-<n>". api_key: sent as `Authorization: Bearer <key>` (a server started with
+    --api-keys-file needs one). https:// base URLs verify the server's certificate against
+    ca_file (PEM; default: the system's CAs) or an ssl.SSLContext given as ssl_context. One
+    Client may be shared by threads (a connection per thread, kept alive)."""
 
     def __init__(self, base_url="http://127.0.0.1:8080", timeout=30.0, retries=3,
                  retry_budget_s=60.0, max_retry_after_s=30.0, backoff_s=0.05,
-                 request_id_prefix="py"):
+                 request_id_prefix="py", api_key=None, ca_file=None, ssl_context=None):
         url = urllib.parse.urlsplit(base_url)
-        if url.scheme != "http" or not url.hostname:
-            raise ValueError(f"base_url must be http://host[:port], got {base_url!r}")
+        if url.scheme not in ("http", "https") or not url.hostname:
+            raise ValueError(f"base_url must be http(s)://host[:port], got {base_url!r}")
+        if api_key is not None and (not isinstance(api_key, str) or not api_key
+                                    or any(c in api_key for c in "\r\n")):
+            raise ValueError("api_key must be a non-empty string without line breaks")
+        self._tls = None
+        if url.scheme == "https":
+            self._tls = ssl_context or ssl.create_default_context(cafile=ca_file)
+        elif ca_file is not None or ssl_context is not None:
+            raise ValueError("ca_file and ssl_context are for https:// base URLs")
+        self._auth = f"Bearer {api_key}" if api_key else None
         for name, value in (("timeout", timeout), ("retry_budget_s", retry_budget_s),
                             ("max_retry_after_s", max_retry_after_s), ("backoff_s", backoff_s)):
             if not (isinstance(value, (int, float)) and value >= 0):
@@ -53,7 +65,7 @@ class Client:
         if not (isinstance(retries, int) and retries >= 0):
             raise ValueError(f"retries must be an integer >= 0, got {retries!r}")
         self.base_url = base_url.rstrip("/")
-        self._host, self._port = url.hostname, url.port or 80
+        self._host, self._port = url.hostname, url.port or (443 if self._tls else 80)
         self._prefix = url.path.rstrip("/")
         self.timeout = timeout
         self.retries = retries
@@ -121,7 +133,11 @@ class Client:
     def _connection(self):
         conn = getattr(self._local, "conn", None)
         if conn is None:
-            conn = http.client.HTTPConnection(self._host, self._port, timeout=self.timeout)
+            if self._tls is not None:
+                conn = http.client.HTTPSConnection(self._host, self._port, timeout=self.timeout,
+                                                   context=self._tls)
+            else:
+                conn = http.client.HTTPConnection(self._host, self._port, timeout=self.timeout)
             self._local.conn = conn
         return conn
 
@@ -136,6 +152,8 @@ class Client:
         payload = None if body is None else json.dumps(body).encode("utf-8")
         rid = self._id_base + str(next(self._ids))
         headers = {"X-Request-Id": rid}
+        if self._auth:
+            headers["Authorization"] = self._auth
         if payload is not None:
             headers["Content-Type"] = "application/json"
         start = time.monotonic()
@@ -148,6 +166,10 @@ class Client:
                 self._drop_connection()
                 raise TransportError(f"{method} {self.base_url}{path}: no answer within "
                                      f"{self.timeout} s ({e}; request id {rid})") from None
+            except ssl.SSLCertVerificationError as e:  # no retry verifies it
+                self._drop_connection()
+                raise TransportError(f"{method} {self.base_url}{path}: the server's certificate "
+                                     f"is not trusted ({e.verify_message}; see ca_file)") from None
             except (OSError, http.client.HTTPException) as e:
                 self._drop_connection()
                 self._count("connection_errors")

@@ -3,6 +3,7 @@
 // and stop after their budget, a dead server is a clear error, and hetuav-sim gives the same
 // metrics through the service as --local.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
@@ -51,7 +52,9 @@ class LiveServer {
       thread_.join();
     }
   }
-  std::string url() const { return "http://127.0.0.1:" + std::to_string(port_); }
+  std::string url(const char* scheme = "http") const {
+    return std::string(scheme) + "://127.0.0.1:" + std::to_string(port_);
+  }
 
  private:
   std::unique_ptr<hetuav::server::Service> service_;
@@ -248,7 +251,7 @@ TEST(Client, SaturatedServiceRetryAfterIsHonoured) {
 
 TEST(Client, OptionsAreValidated) {
   for (const std::string url :
-       {"127.0.0.1:8080", "https://x:1", "http://:80", "http://h:99999", "http://h:80/path"}) {
+       {"127.0.0.1:8080", "ftp://x:1", "http://:80", "http://h:99999", "http://h:80/path"}) {
     ClientOptions o;
     o.base_url = url;
     EXPECT_THROW(Client{o}, std::invalid_argument) << url;
@@ -256,6 +259,45 @@ TEST(Client, OptionsAreValidated) {
   ClientOptions o;
   o.max_attempts = 0;
   EXPECT_THROW(Client{o}, std::invalid_argument);
+  o = {};
+  o.ca_cert_file = "/nonexistent/ca.pem";
+  EXPECT_THROW(Client{o}, std::invalid_argument);
+  o = {};
+  o.api_key = "two\nlines";
+  EXPECT_THROW(Client{o}, std::invalid_argument);
+}
+
+// The client over https, verified with the test CA, sending its key; refused without the key,
+// and refusing a certificate it cannot verify without retrying.
+TEST(Client, TlsAndApiKeyAgainstASecuredService) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("hetuav-client-tls-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "keys") << "client-test-key-0123456789\n";
+  hetuav::server::ServerConfig cfg;
+  cfg.tls_cert = std::string(HETUAV_TEST_TLS_DIR) + "/server.pem";
+  cfg.tls_key = std::string(HETUAV_TEST_TLS_DIR) + "/server.key";
+  cfg.api_keys_file = (dir / "keys").string();
+  LiveServer srv(cfg);
+  ClientOptions o = fast(srv.url("https"));
+  o.ca_cert_file = std::string(HETUAV_TEST_TLS_DIR) + "/ca.pem";
+  o.api_key = "client-test-key-0123456789";
+  const auto policies = Client(o).policies();
+  ASSERT_TRUE(policies.ok()) << policies.error().message();
+  EXPECT_FALSE(policies.value().empty());
+
+  o.api_key.clear();
+  const auto refused = Client(o).policies();
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.error().status, 401);
+  EXPECT_EQ(refused.error().code, "unauthorized");
+
+  o.ca_cert_file = std::string(HETUAV_TEST_TLS_DIR) + "/other-ca.pem";
+  const auto untrusted = Client(o).live();
+  ASSERT_FALSE(untrusted.ok());
+  EXPECT_EQ(untrusted.error().kind, ClientError::Kind::kConnection);
+  EXPECT_EQ(untrusted.error().attempts, 1);
+  fs::remove_all(dir);
 }
 
 std::string slurp(const fs::path& p) {

@@ -100,7 +100,10 @@ class Server:
 
     final_newline = True  # hetuav-server ends every JSON body with one
 
-    def __init__(self, *extra, policies=POLICY_DIR, env=None):
+    tls = None  # an ssl.SSLContext when the server serves https
+
+    def __init__(self, *extra, policies=POLICY_DIR, env=None, tls=None):
+        self.tls = tls
         self.dir = tempfile.mkdtemp(prefix="hetuav-svc-")
         port_file = os.path.join(self.dir, "port")
         self.log_path = os.path.join(self.dir, "server.log")
@@ -159,7 +162,11 @@ class Server:
             return f.read().decode("utf-8", "replace")
 
     def request(self, method, path, body=None, headers=None, timeout=60, check=True):
-        conn = http.client.HTTPConnection("127.0.0.1", self.port, timeout=timeout)
+        if self.tls is not None:
+            conn = http.client.HTTPSConnection("127.0.0.1", self.port, timeout=timeout,
+                                               context=self.tls)
+        else:
+            conn = http.client.HTTPConnection("127.0.0.1", self.port, timeout=timeout)
         hdrs = dict(headers or {})
         data = body
         if isinstance(body, (dict, list)):

@@ -648,6 +648,27 @@ class LifecycleTest(unittest.TestCase):
             self.assertIn(b"inference_threads must be in [1, 64]", p.stderr)
 
 
+class DeployTest(unittest.TestCase):
+    """The shipped deployment files name only variables the server reads."""
+
+    def test_every_variable_of_the_manifests_is_a_server_flag(self):
+        import subprocess
+        root = os.path.dirname(os.path.abspath(os.environ.get("HETUAV_README", "../../README.md")))
+        exe = os.environ.get("HETUAV_SERVER_BIN", "build/bin/hetuav-server")
+        known = set(re.findall(r"Env:(HETUAV_[A-Z_]+)", subprocess.run(
+            [exe, "--help"], capture_output=True, text=True, timeout=20).stdout))
+        self.assertIn("HETUAV_ADMIN_PORT", known)
+        for rel in ["deploy/k8s/deployment.yaml", "Dockerfile"]:
+            with open(os.path.join(root, rel), encoding="utf-8") as f:
+                text = f.read()
+            # Build-time CMake options (-DHETUAV_...) are not the server's.
+            named = set(re.findall(r"(?<![-\w])(HETUAV_[A-Z_]+)", text)) - {
+                n for n in re.findall(r"-D(HETUAV_[A-Z_]+)", text)}
+            with self.subTest(file=rel):
+                self.assertTrue(named)
+                self.assertEqual(named - known, set())
+
+
 class RunScriptTest(unittest.TestCase):
     """scripts/run sets its defaults (host, port, the demo policies) only where the caller gave
     none: the caller's flags and HETUAV_* variables win (the script runs the built server,

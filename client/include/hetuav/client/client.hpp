@@ -21,7 +21,13 @@
 namespace hetuav::client {
 
 struct ClientOptions {
-  std::string base_url = "http://127.0.0.1:8080";  ///< http://host:port (no TLS)
+  std::string base_url = "http://127.0.0.1:8080";  ///< http://host:port or https://host:port
+  /// Sent as `Authorization: Bearer <key>` on every request (empty: none). Never logged.
+  std::string api_key;
+  /// https: the CA certificates (PEM file) the server's certificate is verified against (empty:
+  /// the system's). The host name or address of base_url must match the certificate.
+  std::string ca_cert_file;
+  bool verify_tls = true;  ///< https: false skips the verification (tests, never production)
   double connect_timeout_s = 2.0;
   double read_timeout_s = 60.0;  ///< per response (precode can take seconds)
   double write_timeout_s = 10.0;

@@ -25,7 +25,9 @@ struct SimOptions {
   std::string policies_dir;  ///< --local policy method: where it lives
   int slots = 0;             ///< 0: the scenario's N_T
   std::string out_dir = "sim-out";
-  std::string server;  ///< base URL; empty = local
+  std::string server;        ///< base URL; empty = local
+  std::string api_key;       ///< the service's API key (ClientOptions::api_key)
+  std::string ca_cert_file;  ///< https: the CA to verify the service with
   std::string precoder = "s2dc";
   std::optional<double> deadline_ms;  ///< per precode
   int max_iterations = 30;            ///< precoder iteration budget (MethodOptions)
