@@ -152,7 +152,7 @@ const SwarmState& with_previous_velocities(const PlanRequest& req, const Policy&
 
 }  // namespace
 
-json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* pool) {
+PlanDecision decide_plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* pool) {
   const Policy* p = registry.find(req.policy);
   if (!p)
     throw ApiError(ErrorCode::kUnknownPolicy, "/policy", "no policy named '" + req.policy + "'");
@@ -181,42 +181,59 @@ json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* po
   // UAVs decide in index order: the decided ones at their next positions (the safe-action rule).
   std::vector<Vec2> next = req.state.uav_positions;
   std::vector<char> mask;
-  json actions = json::array();
+  PlanDecision out;
+  out.policy = p;
+  out.uavs.resize(static_cast<std::size_t>(K));
   for (int k = 0; k < K; ++k) {
     const VecF& probs = swarm_probs[static_cast<std::size_t>(k)];
-    int masked = 0;
+    PlanDecision::Uav& u = out.uavs[static_cast<std::size_t>(k)];
     const char* allowed = nullptr;
     if (req.mask) {
-      masked = safe.choices(next, static_cast<std::size_t>(k), mask);
+      u.masked_actions = safe.choices(next, static_cast<std::size_t>(k), mask);
       allowed = mask.data();
     }
     const int a = choose_action(probs, allowed, per_move, req.sample,
                                 Rng::keyed({req.seed, static_cast<std::uint64_t>(k)}));
-    const int move = a / per_move;
-    const Vec2 t = safe.target(next[static_cast<std::size_t>(k)], move);
+    u.move = a / per_move;
+    if (p->codebook) u.codebook_entry = a % per_move;
+    const Vec2 t = safe.target(next[static_cast<std::size_t>(k)], u.move);
     const double D = req.state.area_m;
     next[static_cast<std::size_t>(k)] = {std::clamp(t.x(), 0.0, D), std::clamp(t.y(), 0.0, D)};
-    const auto dir = static_cast<Direction>(move % kDirections);
+    u.next = next[static_cast<std::size_t>(k)];
+    u.probabilities.assign(probs.data(), probs.data() + probs.size());
+  }
+  out.inference_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+json plan_response(const PlanRequest& req, const PlanDecision& d) {
+  const Policy& p = *d.policy;
+  json actions = json::array();
+  for (std::size_t k = 0; k < d.uavs.size(); ++k) {
+    const PlanDecision::Uav& u = d.uavs[k];
+    const auto dir = static_cast<Direction>(u.move % kDirections);
     json ja;
     ja["uav"] = k;
-    ja["action"] = move;
-    ja["speed_mps"] = move_speed(p->speed_levels_mps, move);
+    ja["action"] = u.move;
+    ja["speed_mps"] = move_speed(p.speed_levels_mps, u.move);
     ja["direction"] = std::string(direction_name(dir));
-    ja["next_position_m"] = {next[static_cast<std::size_t>(k)].x(),
-                             next[static_cast<std::size_t>(k)].y(), req.altitude_m};
-    ja["probabilities"] = std::vector<float>(probs.data(), probs.data() + probs.size());
-    ja["masked_actions"] = masked;
-    if (p->codebook)
-      ja["precoding"] = {{"codebook_entry", a % per_move},
-                         {"name", codebook_entry_name(a % per_move)}};
+    ja["next_position_m"] = {u.next.x(), u.next.y(), req.altitude_m};
+    ja["probabilities"] = u.probabilities;
+    ja["masked_actions"] = u.masked_actions;
+    if (u.codebook_entry >= 0)
+      ja["precoding"] = {{"codebook_entry", u.codebook_entry},
+                         {"name", codebook_entry_name(u.codebook_entry)}};
     actions.push_back(std::move(ja));
   }
-  const double ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  return {{"policy", p->name},
-          {"policy_sha256", p->sha256},
+  return {{"policy", p.name},
+          {"policy_sha256", p.sha256},
           {"actions", actions},
-          {"inference_ms", ms}};
+          {"inference_ms", d.inference_ms}};
+}
+
+json plan(const PolicyRegistry& registry, const PlanRequest& req, WorkerPool* pool) {
+  return plan_response(req, decide_plan(registry, req, pool));
 }
 
 }  // namespace hetuav::api

@@ -1,6 +1,6 @@
-# hetuav-server replicas. Each pod runs one solver worker (Ipopt 3.11 is not thread-safe, so
-# precoding scales with pods) and answers 503 + Retry-After when its queue is full; the
-# Service spreads requests and clients retry elsewhere.
+# hetuav-server replicas. Each pod solves on two solver workers (two concurrent S2DC solves on
+# its two cores) and answers 503 + Retry-After when its queue is full; the Service spreads
+# requests and clients retry elsewhere.
 apiVersion: apps/v1
 kind: Deployment
 metadata:
@@ -41,7 +41,7 @@ spec:
             - {name: HETUAV_PORT, value: "8080"}
             - {name: HETUAV_ADMIN_HOST, value: 0.0.0.0}
             - {name: HETUAV_ADMIN_PORT, value: "9090"}
-            - {name: HETUAV_SOLVER_WORKERS, value: "1"}
+            - {name: HETUAV_SOLVER_WORKERS, value: "2"}
             - {name: HETUAV_SOLVER_QUEUE, value: "4"}
             - {name: HETUAV_MAX_CONNECTIONS, value: "1024"}
             - {name: HETUAV_HEADER_TIMEOUT_S, value: "5"}

@@ -1,4 +1,4 @@
-# Precoding is CPU-bound on one solver worker per pod: scale on CPU. (With a Prometheus
+# Precoding is CPU-bound on the solver workers of each pod: scale on CPU. (With a Prometheus
 # adapter, hetuav_solves_queued per pod is the better signal.)
 apiVersion: autoscaling/v2
 kind: HorizontalPodAutoscaler

@@ -45,4 +45,29 @@ void SolverGate::record_solve(double seconds) {
   mean_solve_s_ = mean_solve_s_ == 0.0 ? seconds : 0.8 * mean_solve_s_ + 0.2 * seconds;
 }
 
+void FifoGate::enter() {
+  if (width_ == 0) return;
+  std::unique_lock lock(mu_);
+  if (active_ < width_ && waiting_.empty()) {
+    ++active_;
+    return;
+  }
+  Waiter me;
+  waiting_.push_back(&me);
+  me.cv.wait(lock, [&] { return me.go; });  // leave() handed its place over: active_ unchanged
+}
+
+void FifoGate::leave() {
+  if (width_ == 0) return;
+  std::lock_guard lock(mu_);
+  if (waiting_.empty()) {
+    --active_;
+    return;
+  }
+  Waiter* next = waiting_.front();
+  waiting_.pop_front();
+  next->go = true;
+  next->cv.notify_one();
+}
+
 }  // namespace hetuav::server

@@ -5,6 +5,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <deque>
 #include <mutex>
 
 namespace hetuav::server {
@@ -45,6 +46,39 @@ class SolverGate {
   std::condition_variable cv_;
   int active_ = 0, queued_ = 0;
   double mean_solve_s_ = 0.0;
+};
+
+/// First come, first served admission of CPU-bound requests (/v1/plan): at most `width` run at
+/// once, the others wait in arrival order. On a saturated machine this answers each request in
+/// about its queue position times the service time, where letting every request run at once
+/// leaves the order to the scheduler's time slices (the same mean, a far longer tail).
+/// width 0: no limit.
+class FifoGate {
+ public:
+  explicit FifoGate(int width) : width_(width) {}
+  void enter();
+  void leave();
+
+  class Slot {
+   public:
+    explicit Slot(FifoGate& g) : g_(&g) { g_->enter(); }
+    ~Slot() { g_->leave(); }
+    Slot(const Slot&) = delete;
+    Slot& operator=(const Slot&) = delete;
+
+   private:
+    FifoGate* g_;
+  };
+
+ private:
+  struct Waiter {
+    std::condition_variable cv;
+    bool go = false;
+  };
+  const int width_;
+  std::mutex mu_;
+  int active_ = 0;
+  std::deque<Waiter*> waiting_;
 };
 
 }  // namespace hetuav::server

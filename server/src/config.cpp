@@ -28,6 +28,9 @@ void ServerConfig::validate() const {
   require(min_body_rate >= 1.0 && std::isfinite(min_body_rate),
           "min_body_rate must be at least 1 byte/s");
   require(solver_workers >= 1 && solver_workers <= 256, "solver_workers must be in [1, 256]");
+  require(solve_threads >= 1 && solve_threads <= 64, "solve_threads must be in [1, 64]");
+  require(plan_concurrency >= -1 && plan_concurrency <= 4096,
+          "plan_concurrency must be -1 (one per core), 0 (no limit) or in [1, 4096]");
   require(inference_threads >= 1 && inference_threads <= 64,
           "inference_threads must be in [1, 64]");
   require(solver_queue >= 0 && solver_queue <= 4096, "solver_queue must be in [0, 4096]");
@@ -82,8 +85,13 @@ void add_server_options(CLI::App& app, ServerConfig& c) {
       "Slowest accepted body upload, bytes per second");
   opt("--solver-workers", c.solver_workers, "HETUAV_SOLVER_WORKERS",
       "Concurrent Ipopt-based solves (s2dc, direct)");
+  opt("--solve-threads", c.solve_threads, "HETUAV_SOLVE_THREADS",
+      "Threads one s2dc or direct solve spreads its starts over (1: serial)");
   opt("--inference-threads", c.inference_threads, "HETUAV_INFERENCE_THREADS",
       "Threads one /v1/plan spreads its UAVs over (1: serial)");
+  opt("--plan-concurrency", c.plan_concurrency, "HETUAV_PLAN_CONCURRENCY",
+      "/v1/plan requests computed at once, the others wait in order (-1: one per core, 0: no "
+      "limit)");
   opt("--solver-queue", c.solver_queue, "HETUAV_SOLVER_QUEUE",
       "Solves that may wait for a worker; more get 503 at once");
   opt("--max-queue-wait-ms", c.max_queue_wait_ms, "HETUAV_MAX_QUEUE_WAIT_MS",

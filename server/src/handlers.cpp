@@ -97,6 +97,7 @@ void Service::Impl::precode(const httplib::Request& req, httplib::Response& res)
     deadline = std::max(deadline - seconds_since(t0) * 1e3, 1.0);
   }
   pr.options.deadline_ms = deadline;
+  pr.options.threads = cfg.solve_threads;
   const auto precoder = make_precoder(pr.method, pr.options);
   if (ipopt) metrics.solves_in_flight++;
   const auto t1 = Clock::now();
@@ -119,9 +120,13 @@ void Service::Impl::precode(const httplib::Request& req, httplib::Response& res)
 void Service::Impl::plan(const httplib::Request& req, httplib::Response& res) {
   const api::PlanRequest pr = api::parse_plan_request(api::parse_json(req.body), limits);
   const auto reg = policies();
-  json out = api::plan(*reg, pr, inference_pool.get());
-  metrics.inference(out.value("inference_ms", 0.0) / 1e3);
-  send_json(res, 200, out);
+  api::PlanDecision decision;
+  {
+    const FifoGate::Slot turn(plan_gate);
+    decision = api::decide_plan(*reg, pr, inference_pool.get());
+  }
+  metrics.inference(decision.inference_ms / 1e3);
+  send_json(res, 200, api::plan_response(pr, decision));
 }
 
 void Service::Impl::evaluate(const httplib::Request& req, httplib::Response& res) {

@@ -59,7 +59,11 @@ void raise_open_file_limit(const ServerConfig& cfg, spdlog::logger& log) {
 }  // namespace
 
 Service::Impl::Impl(ServerConfig c)
-    : cfg(std::move(c)), gate(cfg.solver_workers, cfg.solver_queue) {
+    : cfg(std::move(c)),
+      gate(cfg.solver_workers, cfg.solver_queue),
+      plan_gate(cfg.plan_concurrency < 0
+                    ? static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))
+                    : cfg.plan_concurrency) {
   if (cfg.policies_dir.empty()) cfg.policies_dir = HETUAV_POLICIES_DIR;
   if (cfg.scenarios_dir.empty()) cfg.scenarios_dir = HETUAV_SCENARIOS_DIR;
   if (cfg.admin_host.empty()) cfg.admin_host = cfg.host;

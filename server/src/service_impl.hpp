@@ -31,6 +31,7 @@ struct Service::Impl {
   std::unique_ptr<httplib::Server> svr;  ///< an httplib::SSLServer with TLS
   Metrics metrics;
   SolverGate gate;
+  FifoGate plan_gate;
   api::RequestLimits limits;
   std::shared_ptr<spdlog::logger> log;
   std::unique_ptr<WorkerPool> inference_pool;

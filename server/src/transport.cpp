@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <optional>
 #include <string_view>
 
 #include "service_impl.hpp"
@@ -27,6 +28,97 @@ using http::t_ctx;
 using http::trim;
 using nlohmann::json;
 
+namespace {
+
+// A request answered before its body is read: the problem, the rejection it counts as (if
+// any), and whether the connection closes (it must when a body is left unread).
+struct Refusal {
+  ApiError error;
+  bool close;
+  const char* reason = nullptr;
+};
+
+// Body framing: whatever the route, a body we will not read ends the connection.
+std::optional<Refusal> check_framing(const httplib::Request& req, std::size_t max_body,
+                                     std::size_t& length) {
+  if (req.has_header("Transfer-Encoding"))
+    return Refusal{ApiError(ErrorCode::kLengthRequired, "",
+                            "Transfer-Encoding bodies (chunked) are not accepted; send the body "
+                            "with a Content-Length"),
+                   true, "length_required"};
+  if (!req.has_header("Content-Length")) return std::nullopt;
+  // Differing Content-Length headers make the framing ambiguous (RFC 9112 6.3: an
+  // unrecoverable error); identical repeats are one value.
+  const std::string v = req.get_header_value("Content-Length");
+  const std::size_t copies = req.get_header_value_count("Content-Length");
+  for (std::size_t c = 1; c < copies; ++c)
+    if (req.get_header_value("Content-Length", c) != v)
+      return Refusal{ApiError(ErrorCode::kBadRequest, "", "conflicting Content-Length headers"),
+                     true};
+  if (v.empty() || v.size() > 19 ||
+      !std::all_of(v.begin(), v.end(), [](unsigned char c) { return std::isdigit(c); }))
+    return Refusal{ApiError(ErrorCode::kBadRequest, "", "Content-Length is not a number"), true};
+  length = std::stoull(v);
+  if (length > max_body)
+    return Refusal{
+        ApiError(ErrorCode::kPayloadTooLarge, "",
+                 "the body has " + v + " bytes; the limit is " + std::to_string(max_body)),
+        true, "payload_too_large"};
+  return std::nullopt;
+}
+
+// The method, and a POST body's length, encoding and media type.
+std::optional<Refusal> check_method_and_media(const httplib::Request& req, httplib::Response& res,
+                                              const RouteSpec& route, bool has_body) {
+  const bool is_get = req.method == "GET" || req.method == "HEAD";
+  if ((route.post && req.method != "POST") || (!route.post && !is_get)) {
+    res.set_header("Allow", route.methods);
+    return Refusal{ApiError(ErrorCode::kMethodNotAllowed, "",
+                            req.method + " is not allowed on " + route.path +
+                                " (allowed: " + route.methods + ")"),
+                   has_body};
+  }
+  if (!route.post) return std::nullopt;
+  if (!req.has_header("Content-Length"))
+    return Refusal{ApiError(ErrorCode::kLengthRequired, "", "a POST body needs a Content-Length"),
+                   true, "length_required"};
+  const std::string enc = lower(trim(req.get_header_value("Content-Encoding")));
+  if (req.has_header("Content-Encoding") && enc != "identity")
+    return Refusal{ApiError(ErrorCode::kUnsupportedMediaType, "",
+                            "Content-Encoding '" + enc + "' is not accepted; send identity JSON"),
+                   true, "unsupported_media_type"};
+  if (!is_json_media_type(req.get_header_value("Content-Type")))
+    return Refusal{ApiError(ErrorCode::kUnsupportedMediaType, "",
+                            "Content-Type must be application/json (charset utf-8), got '" +
+                                req.get_header_value("Content-Type") + "'"),
+                   true, "unsupported_media_type"};
+  return std::nullopt;
+}
+
+// Who may use the route: a connection on the health reserve carries one health request and
+// is closed; with API keys, a data route needs one (`authorized`: the request has it).
+std::optional<Refusal> check_access(const httplib::Request& req, httplib::Response& res,
+                                    const RouteSpec& route, bool has_body, bool authorized) {
+  if (ConnectionPool::on_reserve()) {
+    if (!route.health)
+      return Refusal{ApiError(ErrorCode::kTooManyConnections, "",
+                              "the connection limit is reached; only health routes are served "
+                              "on this connection"),
+                     true, "connection_limit"};
+    res.set_header("Connection", "close");
+  }
+  if (authorized) return std::nullopt;
+  const bool presented = req.has_header("Authorization");
+  res.set_header("WWW-Authenticate", presented ? R"(Bearer realm="hetuav", error="invalid_token")"
+                                               : R"(Bearer realm="hetuav")");
+  return Refusal{ApiError(ErrorCode::kUnauthorized, "",
+                          presented ? "the API key is not valid"
+                                    : "this route needs an API key: Authorization: Bearer <key>"),
+                 has_body, "unauthorized"};
+}
+
+}  // namespace
+
 httplib::Server::HandlerResponse Service::Impl::pre_route(const httplib::Request& req,
                                                           httplib::Response& res) {
   t_ctx = RequestContext{};
@@ -40,110 +132,21 @@ httplib::Server::HandlerResponse Service::Impl::pre_route(const httplib::Request
   try {
     const RouteSpec* route = find_route(req.path);
     if (route) t_ctx.route = route->path;
-    const bool has_te = req.has_header("Transfer-Encoding");
-    const bool has_len = req.has_header("Content-Length");
-    // Body framing first: whatever the route, a body we will not read ends the connection.
-    if (has_te) {
-      metrics.rejection("length_required");
-      send_problem_and_close(res, ApiError(ErrorCode::kLengthRequired, "",
-                                           "Transfer-Encoding bodies (chunked) are not "
-                                           "accepted; send the body with a Content-Length"));
-      return HR::Handled;
-    }
     std::size_t length = 0;
-    if (has_len) {
-      // Differing Content-Length headers make the framing ambiguous (RFC 9112 6.3: an
-      // unrecoverable error); identical repeats are one value.
-      const std::string v = req.get_header_value("Content-Length");
-      const std::size_t copies = req.get_header_value_count("Content-Length");
-      for (std::size_t c = 1; c < copies; ++c)
-        if (req.get_header_value("Content-Length", c) != v) {
-          send_problem_and_close(
-              res, ApiError(ErrorCode::kBadRequest, "", "conflicting Content-Length headers"));
-          return HR::Handled;
-        }
-      if (v.empty() || v.size() > 19 ||
-          !std::all_of(v.begin(), v.end(), [](unsigned char c) { return std::isdigit(c); })) {
-        send_problem_and_close(
-            res, ApiError(ErrorCode::kBadRequest, "", "Content-Length is not a number"));
-        return HR::Handled;
-      }
-      length = std::stoull(v);
-      if (length > 0 && length <= cfg.max_body_bytes) ConnectionPool::headers_done(length);
-      if (length > cfg.max_body_bytes) {
-        metrics.rejection("payload_too_large");
-        send_problem_and_close(res, ApiError(ErrorCode::kPayloadTooLarge, "",
-                                             "the body has " + v + " bytes; the limit is " +
-                                                 std::to_string(cfg.max_body_bytes)));
-        return HR::Handled;
-      }
-    }
-    const auto reply = length > 0 ? send_problem_and_close : send_problem;
-    if (!route) {
-      reply(res, ApiError(ErrorCode::kNotFound, "", "no route " + req.path));
-      return HR::Handled;
-    }
-    // A connection on the health reserve carries one health request and is closed.
-    if (ConnectionPool::on_reserve()) {
-      if (!route->health) {
-        metrics.rejection("connection_limit");
-        send_problem_and_close(
-            res, ApiError(ErrorCode::kTooManyConnections, "",
-                          "the connection limit is reached; only health routes are served "
-                          "on this connection"));
-        return HR::Handled;
-      }
-      res.set_header("Connection", "close");
-    }
-    if (!authorized(req, *route)) {
-      metrics.rejection("unauthorized");
-      const bool presented = req.has_header("Authorization");
-      res.set_header("WWW-Authenticate", presented
-                                             ? R"(Bearer realm="hetuav", error="invalid_token")"
-                                             : R"(Bearer realm="hetuav")");
-      reply(res, ApiError(ErrorCode::kUnauthorized, "",
-                          presented ? "the API key is not valid"
-                                    : "this route needs an API key: Authorization: Bearer <key>"));
-      return HR::Handled;
-    }
-    const bool is_get = req.method == "GET" || req.method == "HEAD";
-    if ((route->post && req.method != "POST") || (!route->post && !is_get)) {
-      res.set_header("Allow", route->methods);
-      reply(res, ApiError(ErrorCode::kMethodNotAllowed, "",
-                          req.method + " is not allowed on " + route->path +
-                              " (allowed: " + route->methods + ")"));
-      return HR::Handled;
-    }
-    if (route->post) {
-      if (!has_len) {
-        metrics.rejection("length_required");
-        send_problem_and_close(
-            res, ApiError(ErrorCode::kLengthRequired, "", "a POST body needs a Content-Length"));
-        return HR::Handled;
-      }
-      const std::string enc = lower(trim(req.get_header_value("Content-Encoding")));
-      if (req.has_header("Content-Encoding") && enc != "identity") {
-        metrics.rejection("unsupported_media_type");
-        send_problem_and_close(
-            res, ApiError(ErrorCode::kUnsupportedMediaType, "",
-                          "Content-Encoding '" + enc + "' is not accepted; send identity JSON"));
-        return HR::Handled;
-      }
-      if (!is_json_media_type(req.get_header_value("Content-Type"))) {
-        metrics.rejection("unsupported_media_type");
-        send_problem_and_close(
-            res, ApiError(ErrorCode::kUnsupportedMediaType, "",
-                          "Content-Type must be application/json (charset utf-8), got '" +
-                              req.get_header_value("Content-Type") + "'"));
-        return HR::Handled;
-      }
-    }
+    std::optional<Refusal> refusal = check_framing(req, cfg.max_body_bytes, length);
+    if (!refusal && length > 0) ConnectionPool::headers_done(length);
+    if (!refusal && !route)
+      refusal = Refusal{ApiError(ErrorCode::kNotFound, "", "no route " + req.path), length > 0};
+    if (!refusal) refusal = check_access(req, res, *route, length > 0, authorized(req, *route));
+    if (!refusal) refusal = check_method_and_media(req, res, *route, length > 0);
+    if (!refusal) return HR::Unhandled;
+    if (refusal->reason) metrics.rejection(refusal->reason);
+    (refusal->close ? send_problem_and_close : send_problem)(res, refusal->error);
   } catch (const std::exception& e) {
     log->error("[{}] pre-routing: {}", t_ctx.id, e.what());
     send_problem_and_close(res, ApiError(ErrorCode::kInternal, "", "internal error"));
-    return HR::Handled;
   }
-  return HR::Unhandled;
+  return HR::Handled;
 }
 
 // Fills a problem body for errors httplib produces itself (malformed request line, URI too

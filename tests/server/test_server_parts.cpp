@@ -1,20 +1,30 @@
 // The server's parts on their own: Prometheus rendering (histogram semantics, labels), the
-// solver gate's admission (workers, queue, timeouts, fairness to the queue), the JSON
-// media-type parser and the route table.
+// solver gate's admission (workers, queue, timeouts, fairness to the queue), the plan gate's
+// arrival order, API keys (file format, hashes), the JSON media-type parser and the route
+// table.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <chrono>
+#include <cstdio>
+#include <fstream>
 #include <future>
+#include <mutex>
 #include <sstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "admission.hpp"
+#include "auth.hpp"
 #include "http.hpp"
 #include "metrics.hpp"
 
 namespace {
 
+using hetuav::server::ApiKeys;
+using hetuav::server::FifoGate;
 using hetuav::server::Histogram;
 using hetuav::server::Metrics;
 using hetuav::server::SolverGate;
@@ -122,6 +132,75 @@ TEST(SolverGate, MeanSolveTimeIsAnExponentialAverage) {
   EXPECT_DOUBLE_EQ(gate.mean_solve_seconds(), 1.0);
   gate.record_solve(2.0);
   EXPECT_DOUBLE_EQ(gate.mean_solve_seconds(), 1.2);
+}
+
+TEST(FifoGate, AdmitsUpToItsWidthThenInArrivalOrder) {
+  FifoGate gate(2);
+  gate.enter();
+  gate.enter();
+  std::mutex mu;
+  std::vector<int> order;
+  std::vector<std::thread> waiters;
+  for (int i = 0; i < 4; ++i) {
+    waiters.emplace_back([&, i] {
+      gate.enter();
+      {
+        std::lock_guard lock(mu);
+        order.push_back(i);
+      }
+      gate.leave();
+    });
+    std::this_thread::sleep_for(20ms);  // queued in index order
+  }
+  {
+    std::lock_guard lock(mu);
+    EXPECT_TRUE(order.empty());  // both places taken: everyone waits
+  }
+  // One place freed: each waiter in turn enters, records and hands its place to the next.
+  gate.leave();
+  for (auto& t : waiters) t.join();
+  EXPECT_EQ(order, (std::vector<int>{0, 1, 2, 3}));
+  gate.leave();
+  FifoGate open(0);  // no limit
+  for (int i = 0; i < 100; ++i) open.enter();
+}
+
+TEST(ApiKeys, PlainAndHashedLinesCommentsAndBadHashes) {
+  const std::string path = ::testing::TempDir() + "/hetuav-keys-" + std::to_string(::getpid());
+  const ApiKeys::Hash h = ApiKeys::sha256("second-key");
+  std::string hex;
+  for (unsigned char c : h) {
+    const char* digits = "0123456789ABCDEF";  // upper case is read too
+    hex += digits[c >> 4];
+    hex += digits[c & 15];
+  }
+  std::ofstream(path) << "# keys\n\n  first-key  \nsha256:" << hex << "\n";
+  const ApiKeys keys = ApiKeys::load(path);
+  EXPECT_EQ(keys.size(), 2u);
+  EXPECT_TRUE(keys.accepts("first-key"));  // surrounding blanks are not part of a key
+  EXPECT_TRUE(keys.accepts("second-key"));
+  EXPECT_FALSE(keys.accepts("first-key "));
+  EXPECT_FALSE(keys.accepts(""));
+  EXPECT_FALSE(keys.accepts("sha256:" + hex));  // a hash line is not itself a key
+  // The SHA-256 of "abc" (FIPS 180-2).
+  const ApiKeys::Hash abc = ApiKeys::sha256("abc");
+  EXPECT_EQ(abc[0], 0xba);
+  EXPECT_EQ(abc[31], 0xad);
+  std::ofstream(path) << "ok-key\nsha256:abc\n";
+  try {
+    ApiKeys::load(path);
+    FAIL() << "a short hash was read";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("line 2"), std::string::npos) << e.what();
+    EXPECT_EQ(std::string(e.what()).find("ok-key"), std::string::npos) << "a key in a message";
+  }
+  EXPECT_THROW(ApiKeys::load(path + ".missing"), std::runtime_error);
+  std::remove(path.c_str());
+  EXPECT_EQ(hetuav::server::bearer_token("Bearer abc"), "abc");
+  EXPECT_EQ(hetuav::server::bearer_token("bearer   abc  "), "abc");
+  EXPECT_EQ(hetuav::server::bearer_token("Bearerabc"), "");
+  EXPECT_EQ(hetuav::server::bearer_token("Basic abc"), "");
+  EXPECT_EQ(hetuav::server::bearer_token(""), "");
 }
 
 TEST(Http, JsonMediaTypes) {

@@ -200,7 +200,8 @@ class SlowClientTest(unittest.TestCase):
             self.assertEqual(srv.stop(), 0)
 
     def test_the_limit_evicts_stalled_connections_then_serves_health_from_the_reserve(self):
-        srv = Server("--max-connections", "4", "--health-reserve", "2", "--solver-queue", "0",
+        srv = Server("--max-connections", "4", "--health-reserve", "2", "--solver-workers", "1",
+                     "--solver-queue", "0",
                      "--http-threads", "2", "--keepalive-timeout-s", "30", "--no-access-log")
         socks = []
         try:
@@ -237,7 +238,8 @@ class SlowClientTest(unittest.TestCase):
             self.assertEqual(srv.stop(), 0)
 
     def test_beyond_the_limit_and_the_reserve_a_connection_is_refused_at_once(self):
-        srv = Server("--max-connections", "3", "--health-reserve", "0", "--solver-queue", "0",
+        srv = Server("--max-connections", "3", "--health-reserve", "0", "--solver-workers", "1",
+                     "--solver-queue", "0",
                      "--http-threads", "1", "--no-access-log")
         busy = []
         try:

@@ -251,6 +251,7 @@ std::unique_ptr<Precoder> make_precoder(std::string_view method, const MethodOpt
     s.max_iterations = o.max_iterations;
     s.tolerance = o.tolerance;
     s.deadline_ms = o.deadline_ms;
+    s.threads = o.threads;
     return std::make_unique<S2dcPrecoder>(s);
   }
   if (method == "mrt") return std::make_unique<MrtPrecoder>();
@@ -259,6 +260,7 @@ std::unique_ptr<Precoder> make_precoder(std::string_view method, const MethodOpt
     DirectOptions d;
     d.max_iterations = std::max(50, 20 * o.max_iterations);
     d.deadline_ms = o.deadline_ms;
+    d.threads = o.threads;
     return std::make_unique<DirectPrecoder>(d);
   }
   throw std::invalid_argument("unknown method '" + std::string(method) +

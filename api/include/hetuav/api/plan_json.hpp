@@ -33,9 +33,28 @@ struct PlanRequest {
 /// Parses and validates a /v1/plan request (ApiError with the JSON pointer on failure).
 PlanRequest parse_plan_request(const nlohmann::json& j, const RequestLimits& limits = {});
 
+/// What a policy decided for a swarm: each UAV's move, in index order.
+struct PlanDecision {
+  struct Uav {
+    int move = 0;
+    int codebook_entry = -1;  ///< coupled policies: the precoding entry chosen with the move
+    Vec2 next;                ///< the position the move leads to (clipped to the area)
+    std::vector<float> probabilities;
+    int masked_actions = 0;
+  };
+  const Policy* policy = nullptr;
+  std::vector<Uav> uavs;
+  double inference_ms = 0.0;  ///< the actors and the choices
+};
+
 /// Runs every UAV's actor (one call for the swarm, spread over `pool` when given; see
-/// swarm_probabilities) and returns the /v1/plan response.
+/// swarm_probabilities) and chooses each UAV's action among the safe ones.
 /// Throws ApiError(kUnknownPolicy) or ApiError(kInvalidValue) for a UAV-count mismatch.
+PlanDecision decide_plan(const PolicyRegistry& registry, const PlanRequest& request,
+                         WorkerPool* pool = nullptr);
+/// The /v1/plan response of a decision.
+nlohmann::json plan_response(const PlanRequest& request, const PlanDecision& decision);
+/// decide_plan, then plan_response.
 nlohmann::json plan(const PolicyRegistry& registry, const PlanRequest& request,
                     WorkerPool* pool = nullptr);
 

@@ -58,6 +58,8 @@ struct MethodOptions {
   int max_iterations = 30;
   double tolerance = 1e-4;
   std::optional<double> deadline_ms;
+  /// s2dc, direct: threads one call spreads its starts over, the caller's included.
+  int threads = 2;
 };
 /// The precoder of a method name (s2dc, mrt, zf, direct); throws std::invalid_argument on an
 /// unknown name. For `direct`, max_iterations counts Ipopt iterations (x20 of the DC budget).

@@ -35,14 +35,23 @@ struct ServerConfig {
   /// Time to receive a request's body: this plus Content-Length / min_body_rate.
   double body_timeout_s = 5.0;
   double min_body_rate = 65536.0;  ///< bytes per second
-  /// Concurrent Ipopt-based solves (s2dc, direct). Each already spreads its starts over two
-  /// threads (one process-wide helper; a solve that finds it busy runs serially), and Ipopt
-  /// solves that need MUMPS (KKT order above 1500) are serialised. Scale with processes
-  /// (replicas behind a proxy) beyond one machine.
-  int solver_workers = 1;
+  /// Concurrent Ipopt-based solves (s2dc, direct). Each spreads its starts over solve_threads
+  /// threads (process-wide helpers; a solve that finds them busy runs serially), and Ipopt
+  /// solves that need MUMPS (KKT order above 1500) are serialised. Two workers with two
+  /// threads each solve 13.0 paper-4uav slots per second on 2 cores at 4 concurrent clients
+  /// where one worker solves 10.7, with the same single-request latency (scripts/loadtest,
+  /// docs/performance.md). Scale with processes (replicas behind a proxy) beyond one machine.
+  int solver_workers = 2;
+  /// Threads one s2dc or direct solve spreads its starts over, its own included (1: serial;
+  /// the helpers are process-wide, so concurrent solves share them).
+  int solve_threads = 2;
   /// Threads one /v1/plan spreads its UAVs over (the request's own thread included; 1: serial).
   /// One request at a time uses the helpers; concurrent plans run on their own threads.
   int inference_threads = 2;
+  /// /v1/plan requests computed at once; more wait in arrival order (-1: one per core; 0: no
+  /// limit). Inference is CPU-bound: beyond the cores, running more at once only lengthens the
+  /// tail.
+  int plan_concurrency = -1;
   /// Solves allowed to wait for a worker; beyond that a request gets 503 at once.
   int solver_queue = 4;
   /// Longest wait for a worker (also at most half of the request's deadline), then 503.
