@@ -290,7 +290,7 @@ paths:
             hetuav_connections_open, hetuav_connections_reserve_open, hetuav_connection_threads,
             hetuav_connections_accepted_total, hetuav_connections_refused_total,
             hetuav_connections_evicted_total, hetuav_connection_header_timeouts_total,
-            hetuav_connection_body_timeouts_total
+            hetuav_connection_headers_too_large_total, hetuav_connection_body_timeouts_total
           content:
             text/plain:
               schema: {type: string}

@@ -3,7 +3,8 @@
 // client dribbling a byte per read timeout holds a thread for ever):
 //   - a new connection waits for its request's headers without a thread: one watchdog thread
 //     peeks at every waiting socket (epoll) and hands the connection to a thread once its
-//     headers are complete, or closes it (408) when the header deadline passes first;
+//     headers are complete (a dribbler after a few arrivals), or closes it (408) when the
+//     header deadline passes first;
 //   - an on-demand pool of threads serves the connections handed over, up to max_connections
 //     open (idle threads above the kept minimum exit);
 //   - at the limit, the connection that has waited longest for its headers (or idled longest
@@ -15,8 +16,8 @@
 //     connection's next request's headers (from its first byte), or a body (a base plus the
 //     length at a minimum rate).
 // httplib hands its task queue an opaque closure; the accepted socket is learnt from accept()
-// itself, which this library interposes (connections.cpp): the listen loop accepts and then
-// enqueues on the same thread. Private to server/.
+// itself, which this library interposes with recv() (the header budget) and close() (a
+// closed socket's number is no longer the pool's): connections.cpp. Private to server/.
 #pragma once
 
 #include <atomic>
@@ -45,8 +46,11 @@ struct ConnectionLimits {
   double reserve_header_timeout_s = 1.0;  ///< the same on a reserve connection
   double body_timeout_s = 5.0;            ///< base time to receive a body ...
   double min_body_rate = 65536.0;         ///< ... plus its length at this many bytes per second
-  double idle_thread_s = 30.0;            ///< an idle thread above min_threads exits after this
-  double tick_s = 0.05;                   ///< watchdog period (the deadlines' resolution)
+  /// Bytes a request's headers may take (httplib buffers a header line without bound);
+  /// beyond, the connection is closed.
+  std::size_t max_header_bytes = 65536;
+  double idle_thread_s = 30.0;  ///< an idle thread above min_threads exits after this
+  double tick_s = 0.05;         ///< watchdog period (the deadlines' resolution)
   /// At the limit, a connection waiting this long for its headers (or idle this long between
   /// requests) gives its place to a newcomer.
   double evict_after_s = 0.05;
@@ -68,7 +72,8 @@ class ConnectionPool {
     int waiting = 0;       ///< of which waiting for their first request's headers
     int reserve_open = 0;  ///< of which on the health reserve
     int threads = 0;       ///< threads alive
-    std::uint64_t accepted = 0, refused = 0, evicted = 0, header_timeouts = 0, body_timeouts = 0;
+    std::uint64_t accepted = 0, refused = 0, evicted = 0, header_timeouts = 0, body_timeouts = 0,
+                  headers_too_large = 0;
   };
 
   explicit ConnectionPool(ConnectionLimits limits);
@@ -92,8 +97,15 @@ class ConnectionPool {
   /// Whether the calling thread's connection is on the health reserve.
   static bool on_reserve();
 
-  /// Whether accept() is interposed in this process (false: a link that lost it).
+  /// Whether accept(), recv() and close() are interposed (false: a link that lost them).
   static bool accept_hook_active();
+
+  // The hooks of connections.cpp, for the calling thread's connection `slot`:
+  /// httplib read n bytes from fd; false when that puts the request's headers over
+  /// max_header_bytes (the connection is then cut).
+  static bool read_by_thread(void* slot, int fd, std::int64_t n);
+  /// httplib is closing fd: once it is the connection's, the pool never touches the number.
+  static void closed_by_thread(void* slot, int fd);
 
  private:
   class Queue;
@@ -135,11 +147,13 @@ class ConnectionPool {
     std::chrono::steady_clock::time_point until;
   };
   std::vector<Lingering> lingering_;  ///< refused sockets read until EOF before their close
-  int open_ = 0, reserve_open_ = 0, waiting_ = 0, threads_ = 0, idle_ = 0;
+  // Changed under mu_; atomic so that stats() (the /metrics route) never waits for mu_.
+  std::atomic<int> open_{0}, reserve_open_{0}, waiting_{0}, threads_{0};
+  int idle_ = 0;
   int epoll_fd_ = -1;
   bool stopping_ = false;
   std::atomic<std::uint64_t> accepted_{0}, refused_{0}, evicted_{0}, header_timeouts_{0},
-      body_timeouts_{0};
+      body_timeouts_{0}, headers_too_large_{0};
   std::thread watchdog_;
 };
 

@@ -78,6 +78,9 @@ std::optional<Refusal> check_method_and_media(const httplib::Request& req, httpl
                                 " (allowed: " + route.methods + ")"),
                    has_body};
   }
+  // httplib does not read a GET's body: it would be parsed as the next request.
+  if (!route.post && has_body)
+    return Refusal{ApiError(ErrorCode::kBadRequest, "", req.method + " takes no body"), true};
   if (!route.post) return std::nullopt;
   if (!req.has_header("Content-Length"))
     return Refusal{ApiError(ErrorCode::kLengthRequired, "", "a POST body needs a Content-Length"),
@@ -132,6 +135,8 @@ httplib::Server::HandlerResponse Service::Impl::pre_route(const httplib::Request
   try {
     const RouteSpec* route = find_route(req.path);
     if (route) t_ctx.route = route->path;
+    // A connection on the health reserve carries one request, whatever its route.
+    if (ConnectionPool::on_reserve()) res.set_header("Connection", "close");
     std::size_t length = 0;
     std::optional<Refusal> refusal = check_framing(req, cfg.max_body_bytes, length);
     if (!refusal && length > 0) ConnectionPool::headers_done(length);
@@ -230,6 +235,9 @@ std::string Service::Impl::connection_metrics() const {
   family({"hetuav_connection_header_timeouts_total", "counter",
           "Connections closed for not sending a request's headers in time."},
          [](S s) { return s.header_timeouts; });
+  family({"hetuav_connection_headers_too_large_total", "counter",
+          "Connections closed for request headers over the header budget (64 KiB)."},
+         [](S s) { return s.headers_too_large; });
   family({"hetuav_connection_body_timeouts_total", "counter",
           "Connections closed for not sending a request's body in time."},
          [](S s) { return s.body_timeouts; });

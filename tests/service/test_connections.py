@@ -199,6 +199,79 @@ class SlowClientTest(unittest.TestCase):
             c.close()
             self.assertEqual(srv.stop(), 0)
 
+    def test_a_flood_of_one_byte_segments_delays_nobody(self):
+        # Every segment is an arrival; a waiting connection's peek re-reads its whole queue,
+        # so a dribbler is handed to a thread after a few: health stays prompt.
+        srv = Server("--no-access-log")
+        stop = threading.Event()
+        socks = []
+        try:
+            for _ in range(20):
+                c = socket.create_connection(("127.0.0.1", srv.port))
+                c.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                c.sendall(HALF)
+                socks.append(c)
+
+            def flood(c):
+                try:
+                    while not stop.is_set():
+                        c.send(b"a")
+                except OSError:
+                    pass
+
+            floods = [threading.Thread(target=flood, args=(c,)) for c in socks]
+            for f in floods:
+                f.start()
+            try:
+                worst = 0.0
+                for _ in range(15):
+                    t = time.monotonic()
+                    self.assertEqual(srv.get("/livez", timeout=10).status, 200)
+                    worst = max(worst, time.monotonic() - t)
+                    time.sleep(0.1)
+            finally:
+                stop.set()
+                for f in floods:
+                    f.join()
+            self.assertLess(worst, 0.5)
+        finally:
+            for c in socks:
+                c.close()
+            self.assertEqual(srv.stop(), 0)
+
+    def test_headers_over_the_budget_end_the_connection(self):
+        # httplib buffers a header line without bound: the pool cuts it at 64 KiB.
+        srv = Server("--no-access-log")
+        c = socket.create_connection(("127.0.0.1", srv.port))
+        try:
+            rss_before = rss_kib(srv.proc.pid)
+            c.sendall(b"GET /livez HTTP/1.1\r\nHost: x\r\nX-Pad: ")
+            sent = 0
+            with self.assertRaises(OSError):
+                for _ in range(2000):  # 128 MiB at most
+                    c.sendall(b"a" * 65536)
+                    sent += 65536
+            self.assertLess(sent, 32 << 20)
+            self.assertLess(rss_kib(srv.proc.pid) - rss_before, 64 * 1024)
+            self.assertEqual(metric(srv, "hetuav_connection_headers_too_large_total"), 1)
+            self.assertEqual(srv.get("/livez").status, 200)
+        finally:
+            c.close()
+            self.assertEqual(srv.stop(), 0)
+
+    def test_a_get_with_a_body_is_refused_not_parsed_as_a_second_request(self):
+        srv = Server("--no-access-log")
+        try:
+            smuggled = b"GET /v1/policies HTTP/1.1\r\nHost: x\r\n\r\n"
+            with socket.create_connection(("127.0.0.1", srv.port)) as c:
+                c.sendall(b"GET /livez HTTP/1.1\r\nHost: x\r\nContent-Length: %d\r\n\r\n"
+                          % len(smuggled) + smuggled)
+                data = read_until_closed(c, 5)
+            self.assertTrue(data.startswith(b"HTTP/1.1 400 "), data[:80])
+            self.assertEqual(data.count(b"HTTP/1.1 "), 1)
+        finally:
+            self.assertEqual(srv.stop(), 0)
+
     def test_the_limit_evicts_stalled_connections_then_serves_health_from_the_reserve(self):
         srv = Server("--max-connections", "4", "--health-reserve", "2", "--solver-workers", "1",
                      "--solver-queue", "0",
@@ -220,10 +293,16 @@ class SlowClientTest(unittest.TestCase):
                 c.close()
             time.sleep(0.2)
             busy = open_busy(srv, 4)
-            # At the limit: health is answered from the reserve, on a connection then closed.
+            # At the limit: health is answered from the reserve, on a connection then closed
+            # (whatever the route).
             r = srv.get("/livez")
             self.assertEqual(r.status, 200)
             self.assertEqual(r.headers.get("connection"), "close")
+            for path in (b"/livez", b"/nope"):
+                with socket.create_connection(("127.0.0.1", srv.port)) as c:
+                    c.sendall(b"GET " + path + b" HTTP/1.1\r\nHost: x\r\n\r\n")
+                    data = read_until_closed(c, 3)  # raises unless the server closes it
+                    self.assertEqual(data.count(b"HTTP/1.1 "), 1)
             r = srv.post("/v1/plan", plan_request())
             self.assertEqual(r.status, 503)
             self.assertEqual(r.json()["code"], "too_many_connections")
