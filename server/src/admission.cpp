@@ -70,4 +70,9 @@ void FifoGate::leave() {
   next->cv.notify_one();
 }
 
+int FifoGate::waiting() const {
+  std::lock_guard lock(mu_);
+  return static_cast<int>(waiting_.size());
+}
+
 }  // namespace hetuav::server

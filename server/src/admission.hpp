@@ -58,6 +58,8 @@ class FifoGate {
   explicit FifoGate(int width) : width_(width) {}
   void enter();
   void leave();
+  /// Requests waiting for a turn now.
+  int waiting() const;
 
   class Slot {
    public:
@@ -76,7 +78,7 @@ class FifoGate {
     bool go = false;
   };
   const int width_;
-  std::mutex mu_;
+  mutable std::mutex mu_;
   int active_ = 0;
   std::deque<Waiter*> waiting_;
 };

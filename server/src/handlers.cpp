@@ -123,7 +123,10 @@ void Service::Impl::plan(const httplib::Request& req, httplib::Response& res) {
   api::PlanDecision decision;
   {
     const FifoGate::Slot turn(plan_gate);
-    decision = api::decide_plan(*reg, pr, inference_pool.get());
+    // The helper threads shorten a request that is alone; with others waiting, every core
+    // already has a turn's work, and handing UAVs to a helper only adds wake-ups.
+    decision =
+        api::decide_plan(*reg, pr, plan_gate.waiting() == 0 ? inference_pool.get() : nullptr);
   }
   metrics.inference(decision.inference_ms / 1e3);
   send_json(res, 200, api::plan_response(pr, decision));
