@@ -57,8 +57,7 @@ void ServerConfig::validate() const {
               log_level == "warn" || log_level == "error" || log_level == "off",
           "log_level must be one of trace, debug, info, warn, error, off");
   require(admin_port >= -1 && admin_port <= 65535, "admin_port must be -1 (none) or in [0, 65535]");
-  require(admin_port < 0 || admin_port == 0 || admin_port != port,
-          "admin_port must differ from port");
+  require(admin_port <= 0 || admin_port != port, "admin_port must differ from port");
   require(tls_cert.empty() == tls_key.empty(), "tls_cert and tls_key go together");
 }
 

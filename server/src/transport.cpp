@@ -98,18 +98,15 @@ std::optional<Refusal> check_method_and_media(const httplib::Request& req, httpl
   return std::nullopt;
 }
 
-// Who may use the route: a connection on the health reserve carries one health request and
-// is closed; with API keys, a data route needs one (`authorized`: the request has it).
+// Who may use the route: a connection on the health reserve only a health route; with API
+// keys, a data route needs one (`authorized`: the request has it).
 std::optional<Refusal> check_access(const httplib::Request& req, httplib::Response& res,
                                     const RouteSpec& route, bool has_body, bool authorized) {
-  if (ConnectionPool::on_reserve()) {
-    if (!route.health)
-      return Refusal{ApiError(ErrorCode::kTooManyConnections, "",
-                              "the connection limit is reached; only health routes are served "
-                              "on this connection"),
-                     true, "connection_limit"};
-    res.set_header("Connection", "close");
-  }
+  if (ConnectionPool::on_reserve() && !route.health)
+    return Refusal{ApiError(ErrorCode::kTooManyConnections, "",
+                            "the connection limit is reached; only health routes are served on "
+                            "this connection"),
+                   true, "connection_limit"};
   if (authorized) return std::nullopt;
   const bool presented = req.has_header("Authorization");
   res.set_header("WWW-Authenticate", presented ? R"(Bearer realm="hetuav", error="invalid_token")"

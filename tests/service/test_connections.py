@@ -303,6 +303,7 @@ class SlowClientTest(unittest.TestCase):
                     c.sendall(b"GET " + path + b" HTTP/1.1\r\nHost: x\r\n\r\n")
                     data = read_until_closed(c, 3)  # raises unless the server closes it
                     self.assertEqual(data.count(b"HTTP/1.1 "), 1)
+                    self.assertEqual(data.count(b"Connection: close"), 1, data[:300])
             r = srv.post("/v1/plan", plan_request())
             self.assertEqual(r.status, 503)
             self.assertEqual(r.json()["code"], "too_many_connections")
