@@ -268,6 +268,7 @@ class SlowClientTest(unittest.TestCase):
                           % len(smuggled) + smuggled)
                 data = read_until_closed(c, 5)
             self.assertTrue(data.startswith(b"HTTP/1.1 400 "), data[:80])
+            self.assertIn(b'"code":"bad_request"', data)
             self.assertEqual(data.count(b"HTTP/1.1 "), 1)
         finally:
             self.assertEqual(srv.stop(), 0)
